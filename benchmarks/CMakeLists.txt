@@ -1,0 +1,16 @@
+# Google Benchmark binaries (Release, -O3, -march=native unless cross-compiling).
+find_package(benchmark REQUIRED)
+
+function(rtoc_add_benchmark name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE rtoc::rtoc benchmark::benchmark)
+  rtoc_fast_target(${name})
+  # Smoke run in the test suite: proves the binary works, measures nothing.
+  if(RTOC_BUILD_TESTS)
+    add_test(NAME bench_smoke.${name}
+             COMMAND ${name} --benchmark_min_time=0.001 --benchmark_filter=.)
+    set_tests_properties(bench_smoke.${name} PROPERTIES LABELS bench_smoke TIMEOUT 300)
+  endif()
+endfunction()
+
+rtoc_add_benchmark(bench_models bench_models.cpp)

@@ -1,0 +1,29 @@
+# Build options for rtoc's own tests, benchmarks and examples. Nothing here is
+# attached to the exported rtoc::rtoc target.
+
+# Strict warnings for everything rtoc builds itself.
+function(rtoc_strict_warnings target)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  elseif(MSVC)
+    target_compile_options(${target} PRIVATE /W4 /WX)
+  endif()
+endfunction()
+
+# Benchmarks and examples: -O3 (in Release), optionally -march=native when not
+# cross-compiling. Tests never get -march=native, so that they exercise the same
+# code a portable downstream build gets.
+function(rtoc_fast_target target)
+  rtoc_strict_warnings(${target})
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O3>)
+    if(RTOC_NATIVE_ARCH AND NOT CMAKE_CROSSCOMPILING)
+      target_compile_options(${target} PRIVATE -march=native)
+      # GCC 12's AVX-512 headers trip -Wmaybe-uninitialized on _mm512_undefined_*()
+      # (GCC bug 105593); the warning stays on for the portable test builds.
+      if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+        target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+      endif()
+    endif()
+  endif()
+endfunction()

@@ -1,0 +1,11 @@
+function(rtoc_add_example name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE rtoc::rtoc)
+  rtoc_fast_target(${name})
+endfunction()
+
+rtoc_add_example(example_models models/main.cpp)
+if(RTOC_BUILD_TESTS)
+  add_test(NAME example.models COMMAND example_models)
+  set_tests_properties(example.models PROPERTIES LABELS example)
+endif()

@@ -1,0 +1,57 @@
+#pragma once
+/// \file
+/// \brief The model concept: what every continuous-time model in rtoc provides.
+///
+/// \code
+/// template <typename S = double>
+/// struct MyModel {
+///   using Scalar = S;
+///   static constexpr int nx = ...;   // ambient state size (or rtoc::Dynamic)
+///   static constexpr int nu = ...;   // input size (or rtoc::Dynamic)
+///   using State = rtoc::Vec<S, nx>;
+///   using Input = rtoc::Vec<S, nu>;
+///   using StateJacobian = rtoc::Mat<S, nx, nx>;
+///   using InputJacobian = rtoc::Mat<S, nx, nu>;
+///   using Manifold = ...;            // optional; default rtoc::EuclideanManifold<S, nx>
+///   Index state_dim() const;         // run-time nx
+///   Index input_dim() const;         // run-time nu
+///   void f(const State& x, const Input& u, State& xdot) const;          // xdot = f(x, u)
+///   void jacobians(const State& x, const Input& u,
+///                  StateJacobian& fx, InputJacobian& fu) const;         // df/dx, df/du
+/// };
+/// \endcode
+/// Jacobians are analytic and in ambient coordinates; `rtoc::Rk4` chains them into
+/// exact discrete sensitivities and maps them to the tangent space of `Manifold`.
+/// Preconditions: `x`, `u` finite and of the model's sizes; outputs pre-sized.
+
+#include <type_traits>
+
+#include "rtoc/core/manifold.hpp"
+#include "rtoc/core/types.hpp"
+
+namespace rtoc {
+
+namespace detail {
+template <typename M, typename = void>
+struct is_model : std::false_type {};
+template <typename M>
+struct is_model<M, std::void_t<typename M::Scalar, typename M::State, typename M::Input,
+                               typename M::StateJacobian, typename M::InputJacobian,
+                               decltype(M::nx), decltype(M::nu),
+                               decltype(std::declval<const M&>().f(
+                                   std::declval<const typename M::State&>(),
+                                   std::declval<const typename M::Input&>(),
+                                   std::declval<typename M::State&>())),
+                               decltype(std::declval<const M&>().jacobians(
+                                   std::declval<const typename M::State&>(),
+                                   std::declval<const typename M::Input&>(),
+                                   std::declval<typename M::StateJacobian&>(),
+                                   std::declval<typename M::InputJacobian&>()))>>
+    : std::true_type {};
+}  // namespace detail
+
+/// \brief True when `M` satisfies the model concept documented above.
+template <typename M>
+inline constexpr bool is_model_v = detail::is_model<M>::value;
+
+}  // namespace rtoc

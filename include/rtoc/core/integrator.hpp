@@ -1,0 +1,305 @@
+#pragma once
+/// \file
+/// \brief Explicit integrators `x+ = F(x, u)` with exact sensitivities `F_x`, `F_u`.
+///
+/// `Rk4<Model>` (classical 4th order) and `Euler<Model>` (1st order) turn a
+/// continuous model (see core/dynamics.hpp) into a discrete step over `dt` with a
+/// zero-order hold on `u`. The Jacobians are obtained by the chain rule through the
+/// stages — the exact derivative of the computed map, not finite differences.
+///
+/// RK4 math-to-code map (h = dt, stage Jacobians A_i = df/dx, B_i = df/du at stage i):
+/// ```
+///   k1 = f(x, u)                   dk1/dx = A1                    dk1/du = B1
+///   k2 = f(x + h/2 k1, u)          dk2/dx = A2 (I + h/2 dk1/dx)   dk2/du = A2 h/2 dk1/du + B2
+///   k3 = f(x + h/2 k2, u)          dk3/dx = A3 (I + h/2 dk2/dx)   dk3/du = A3 h/2 dk2/du + B3
+///   k4 = f(x + h   k3, u)          dk4/dx = A4 (I + h   dk3/dx)   dk4/du = A4 h   dk3/du + B4
+///   x+ = x + h/6 (k1 + 2 k2 + 2 k3 + k4)
+///   F_x = I + h/6 (dk1/dx + 2 dk2/dx + 2 dk3/dx + dk4/dx),  F_u likewise without I
+/// ```
+/// On a non-Euclidean manifold (the quadrotor's quaternion) the ambient result is
+/// then projected, `x+ <- N(x+)` (q / |q|), and `F_x, F_u <- dN/dx F_x, dN/dx F_u`.
+/// `step_tangent` further maps the Jacobians to tangent coordinates:
+/// `A = Ti(x+) F_x T(x)` and `B = Ti(x+) F_u`, with `T`, `Ti` the manifold's
+/// tangent map and its inverse (identity on R^n).
+///
+/// Every step returns `Success`, or `NumericalFailure` when the result is not finite
+/// (or the quaternion degenerates); outputs are written only on `Success`.
+/// The integrator owns its workspace: steps never allocate, also for Dynamic models.
+/// It is not thread-safe; use one integrator per thread.
+
+#include <Eigen/Core>
+#include <cassert>
+
+#include "rtoc/core/checks.hpp"
+#include "rtoc/core/dynamics.hpp"
+#include "rtoc/core/manifold.hpp"
+#include "rtoc/core/status.hpp"
+#include "rtoc/core/types.hpp"
+
+namespace rtoc {
+
+namespace detail {
+
+/// Shared state and the tangent-space mapping of the explicit integrators.
+template <typename Model>
+class IntegratorBase {
+  static_assert(is_model_v<Model>, "rtoc integrators need a type satisfying the model concept");
+
+ public:
+  using Scalar = typename Model::Scalar;
+  using Manifold = ManifoldOf<Model>;
+  static constexpr int NX = Model::nx;
+  static constexpr int NU = Model::nu;
+  static constexpr int NDX = Manifold::ndx;
+  using State = typename Model::State;
+  using Input = typename Model::Input;
+  using StateJacobian = typename Model::StateJacobian;  // NX x NX
+  using InputJacobian = typename Model::InputJacobian;  // NX x NU
+  using TangentJacobian = Mat<Scalar, NDX, NDX>;
+  using TangentInputJacobian = Mat<Scalar, NDX, NU>;
+
+  /// \param[in] model continuous model (copied)
+  /// \param[in] dt    step length in seconds (> 0, finite)
+  IntegratorBase(const Model& model, Scalar dt)
+      : model_(model),
+        dt_(dt),
+        nx_(model.state_dim()),
+        nu_(model.input_dim()),
+        ndx_(Manifold::is_euclidean ? nx_ : Index(NDX)),
+        xn_(nx_),
+        fx_(nx_, nx_),
+        fu_(nx_, nu_),
+        t_(nx_, ndx_),
+        ti_(ndx_, nx_),
+        tmp_(ndx_, nx_) {
+    assert(dt > Scalar(0) && "integrator: dt must be positive");
+  }
+
+  Scalar dt() const noexcept { return dt_; }
+  /// \param[in] dt new step length (> 0)
+  void set_dt(Scalar dt) noexcept {
+    assert(dt > Scalar(0));
+    dt_ = dt;
+  }
+  const Model& model() const noexcept { return model_; }
+  /// Mutable access, e.g. to change parameters between steps.
+  Model& model() noexcept { return model_; }
+  Index state_dim() const noexcept { return nx_; }
+  Index tangent_dim() const noexcept { return ndx_; }
+  Index input_dim() const noexcept { return nu_; }
+
+ protected:
+  /// Project the ambient result onto the manifold and chain dN/dx into fx_, fu_.
+  Status finish(bool with_jacobians) {
+    if (!all_finite(xn_)) return Status::NumericalFailure;
+    if constexpr (!Manifold::is_euclidean) {
+      if (with_jacobians) {
+        Manifold::normalize_jacobian_apply(xn_, fx_);
+        Manifold::normalize_jacobian_apply(xn_, fu_);
+      }
+      if (Manifold::normalize(xn_) != Status::Success) return Status::NumericalFailure;
+    }
+    if (with_jacobians && (!all_finite(fx_) || !all_finite(fu_))) return Status::NumericalFailure;
+    return Status::Success;
+  }
+
+  /// Tangent Jacobians from the ambient ones held in fx_, fu_ (x: start, xn_: end).
+  void to_tangent(const State& x, TangentJacobian& a, TangentInputJacobian& b) {
+    if constexpr (Manifold::is_euclidean) {
+      a = fx_;
+      b = fu_;
+    } else {
+      Manifold::tangent_map(x, t_);
+      Manifold::tangent_map_inverse(xn_, ti_);
+      tmp_.noalias() = ti_ * fx_;
+      a.noalias() = tmp_ * t_;
+      b.noalias() = ti_ * fu_;
+    }
+  }
+
+  Model model_;
+  Scalar dt_;
+  Index nx_, nu_, ndx_;
+  State xn_;
+  StateJacobian fx_;
+  InputJacobian fu_;
+  Mat<Scalar, NX, NDX> t_;
+  Mat<Scalar, NDX, NX> ti_;
+  Mat<Scalar, NDX, NX> tmp_;
+};
+
+}  // namespace detail
+
+/// \brief Classical Runge–Kutta 4 step with exact sensitivities (see file comment).
+/// \tparam Model a type satisfying the model concept (core/dynamics.hpp)
+template <typename Model>
+class Rk4 : public detail::IntegratorBase<Model> {
+  using Base = detail::IntegratorBase<Model>;
+
+ public:
+  using typename Base::InputJacobian;
+  using typename Base::Scalar;
+  using typename Base::State;
+  using typename Base::Input;
+  using typename Base::StateJacobian;
+  using typename Base::TangentInputJacobian;
+  using typename Base::TangentJacobian;
+
+  /// \param[in] model continuous model (copied); Dynamic sizes taken from it
+  /// \param[in] dt    step length (> 0)
+  Rk4(const Model& model, Scalar dt)
+      : Base(model, dt),
+        xs_(this->nx_),
+        k1_(this->nx_), k2_(this->nx_), k3_(this->nx_), k4_(this->nx_),
+        a_(this->nx_, this->nx_),
+        b_(this->nx_, this->nu_),
+        dkx_{StateJacobian(this->nx_, this->nx_), StateJacobian(this->nx_, this->nx_)},
+        dku_{InputJacobian(this->nx_, this->nu_), InputJacobian(this->nx_, this->nu_)} {}
+
+  /// \brief `x_next = F(x, u)`.
+  /// \param[in]  x      state (nx), finite, on the manifold
+  /// \param[in]  u      input (nu), finite
+  /// \param[out] x_next next state (nx); written only on Success
+  /// \return Success or NumericalFailure
+  Status step(const State& x, const Input& u, State& x_next) {
+    const Scalar h = this->dt_;
+    const Model& m = this->model_;
+    m.f(x, u, k1_);
+    xs_ = x + (h / 2) * k1_;
+    m.f(xs_, u, k2_);
+    xs_ = x + (h / 2) * k2_;
+    m.f(xs_, u, k3_);
+    xs_ = x + h * k3_;
+    m.f(xs_, u, k4_);
+    this->xn_ = x + (h / 6) * (k1_ + Scalar(2) * k2_ + Scalar(2) * k3_ + k4_);
+    const Status s = this->finish(false);
+    if (s == Status::Success) x_next = this->xn_;
+    return s;
+  }
+
+  /// \brief `x_next = F(x, u)` with ambient Jacobians `fx = dF/dx` (nx x nx), `fu = dF/du` (nx x nu).
+  Status step(const State& x, const Input& u, State& x_next, StateJacobian& fx, InputJacobian& fu) {
+    const Status s = step_with_jacobians(x, u);
+    if (s == Status::Success) {
+      x_next = this->xn_;
+      fx = this->fx_;
+      fu = this->fu_;
+    }
+    return s;
+  }
+
+  /// \brief `x_next = F(x, u)` with tangent-space Jacobians `a` (ndx x ndx), `b` (ndx x nu):
+  /// `F(x ⊕ dx, u + du) ⊖ F(x, u) = a dx + b du + O(|dx|^2 + |du|^2)`.
+  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
+                      TangentInputJacobian& b) {
+    const Status s = step_with_jacobians(x, u);
+    if (s == Status::Success) {
+      this->to_tangent(x, a, b);
+      x_next = this->xn_;
+    }
+    return s;
+  }
+
+ private:
+  Status step_with_jacobians(const State& x, const Input& u) {
+    const Scalar h = this->dt_;
+    const Model& m = this->model_;
+    auto& fx = this->fx_;
+    auto& fu = this->fu_;
+    // Stage 1
+    m.f(x, u, k1_);
+    m.jacobians(x, u, dkx_[0], dku_[0]);
+    fx.setIdentity();
+    fx += (h / 6) * dkx_[0];
+    fu = (h / 6) * dku_[0];
+    // Stages 2..4: dk_i = A_i (I + c dk_{i-1}) and A_i c dk_{i-1}^u + B_i
+    const Scalar c[3] = {h / 2, h / 2, h};
+    const Scalar w[3] = {h / 3, h / 3, h / 6};
+    State* k[3] = {&k2_, &k3_, &k4_};
+    const State* kprev[3] = {&k1_, &k2_, &k3_};
+    for (int i = 0; i < 3; ++i) {
+      const int prev = i & 1, cur = prev ^ 1;
+      xs_ = x + c[i] * (*kprev[i]);
+      m.f(xs_, u, *k[i]);
+      m.jacobians(xs_, u, a_, b_);
+      dkx_[cur] = a_;
+      dkx_[cur].noalias() += c[i] * (a_ * dkx_[prev]);
+      dku_[cur] = b_;
+      dku_[cur].noalias() += c[i] * (a_ * dku_[prev]);
+      fx += w[i] * dkx_[cur];
+      fu += w[i] * dku_[cur];
+    }
+    this->xn_ = x + (h / 6) * (k1_ + Scalar(2) * k2_ + Scalar(2) * k3_ + k4_);
+    return this->finish(true);
+  }
+
+  State xs_, k1_, k2_, k3_, k4_;
+  StateJacobian a_;
+  InputJacobian b_;
+  StateJacobian dkx_[2];
+  InputJacobian dku_[2];
+};
+
+/// \brief Explicit Euler step `x+ = x + dt f(x, u)`, `F_x = I + dt A`, `F_u = dt B`
+/// (same interface as Rk4; a first-order reference and a cheap option).
+template <typename Model>
+class Euler : public detail::IntegratorBase<Model> {
+  using Base = detail::IntegratorBase<Model>;
+
+ public:
+  using typename Base::InputJacobian;
+  using typename Base::Scalar;
+  using typename Base::State;
+  using typename Base::Input;
+  using typename Base::StateJacobian;
+  using typename Base::TangentInputJacobian;
+  using typename Base::TangentJacobian;
+
+  Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) {}
+
+  /// \brief `x_next = x + dt f(x, u)`; Success or NumericalFailure.
+  Status step(const State& x, const Input& u, State& x_next) {
+    this->model_.f(x, u, k_);
+    this->xn_ = x + this->dt_ * k_;
+    const Status s = this->finish(false);
+    if (s == Status::Success) x_next = this->xn_;
+    return s;
+  }
+
+  /// \brief Step with ambient Jacobians.
+  Status step(const State& x, const Input& u, State& x_next, StateJacobian& fx, InputJacobian& fu) {
+    const Status s = step_with_jacobians(x, u);
+    if (s == Status::Success) {
+      x_next = this->xn_;
+      fx = this->fx_;
+      fu = this->fu_;
+    }
+    return s;
+  }
+
+  /// \brief Step with tangent-space Jacobians (see Rk4::step_tangent).
+  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
+                      TangentInputJacobian& b) {
+    const Status s = step_with_jacobians(x, u);
+    if (s == Status::Success) {
+      this->to_tangent(x, a, b);
+      x_next = this->xn_;
+    }
+    return s;
+  }
+
+ private:
+  Status step_with_jacobians(const State& x, const Input& u) {
+    this->model_.f(x, u, k_);
+    this->model_.jacobians(x, u, this->fx_, this->fu_);
+    this->fx_ *= this->dt_;
+    this->fx_.diagonal().array() += Scalar(1);
+    this->fu_ *= this->dt_;
+    this->xn_ = x + this->dt_ * k_;
+    return this->finish(true);
+  }
+
+  State k_;
+};
+
+}  // namespace rtoc

@@ -1,0 +1,56 @@
+#pragma once
+/// \file
+/// \brief D-dimensional double integrator: `pdd = u`.
+///
+/// State `x = [p (D), v (D)]`, input `u` (D) = acceleration; `xdot = [v; u]`,
+/// `fx = [0 I; 0 0]`, `fu = [0; I]`. `D` may be `rtoc::Dynamic` (then the
+/// constructor takes the dimension), which makes it the test model for fixed vs
+/// Dynamic sizes.
+
+#include <cassert>
+
+#include "rtoc/core/manifold.hpp"
+#include "rtoc/core/types.hpp"
+
+namespace rtoc::models {
+
+/// \brief Double integrator in D dimensions.
+/// \tparam S float or double
+/// \tparam D spatial dimension, fixed (>= 1) or Dynamic
+template <typename S = double, int D = 1>
+struct DoubleIntegrator {
+  using Scalar = S;
+  static constexpr int dim = D;
+  static constexpr int nx = size_mul(2, D);
+  static constexpr int nu = D;
+  using State = Vec<S, nx>;
+  using Input = Vec<S, nu>;
+  using StateJacobian = Mat<S, nx, nx>;
+  using InputJacobian = Mat<S, nx, nu>;
+  using Manifold = EuclideanManifold<S, nx>;
+
+  /// \param[in] d dimension (must equal D when D is fixed)
+  explicit DoubleIntegrator(Index d = (D == Dynamic ? 1 : D)) : d_(d) {
+    assert((D == Dynamic || d == D) && d >= 1 && "DoubleIntegrator: bad dimension");
+  }
+
+  Index state_dim() const noexcept { return 2 * d_; }
+  Index input_dim() const noexcept { return d_; }
+
+  void f(const State& x, const Input& u, State& xdot) const noexcept {
+    xdot.head(d_) = x.tail(d_);
+    xdot.tail(d_) = u;
+  }
+
+  void jacobians(const State&, const Input&, StateJacobian& fx, InputJacobian& fu) const noexcept {
+    fx.setZero();
+    fx.topRightCorner(d_, d_).setIdentity();
+    fu.setZero();
+    fu.bottomRows(d_).setIdentity();
+  }
+
+ private:
+  Index d_;
+};
+
+}  // namespace rtoc::models

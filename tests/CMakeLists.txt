@@ -1,0 +1,51 @@
+# rtoc test suite. Few, well-chosen translation units: each module gets one test
+# executable, all linked with the shared gtest main and the counting operator new.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Shared main + replacement global operator new (an OBJECT library, so that the
+# replacement operators are always linked in).
+add_library(rtoc_test_support OBJECT support/main.cpp)
+target_link_libraries(rtoc_test_support PUBLIC rtoc::rtoc GTest::gtest)
+target_include_directories(rtoc_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Every test TU sees Eigen's heap allocations (see support/eigen_config.hpp).
+target_compile_options(rtoc_test_support PUBLIC
+  -include ${CMAKE_CURRENT_SOURCE_DIR}/support/eigen_config.hpp)
+rtoc_strict_warnings(rtoc_test_support)
+
+# rtoc_add_test(<name> <sources>...): one gtest executable, each TEST a ctest case.
+function(rtoc_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE rtoc_test_support)
+  rtoc_strict_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS unit)
+endfunction()
+
+rtoc_add_test(test_core core/test_core.cpp)
+
+# The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
+add_executable(test_no_exceptions core/test_no_exceptions.cpp)
+target_link_libraries(test_no_exceptions PRIVATE rtoc::rtoc)
+rtoc_strict_warnings(test_no_exceptions)
+target_compile_options(test_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
+add_test(NAME core.no_exceptions_no_rtti COMMAND test_no_exceptions)
+
+# Downstream consumers of the package (installed tree and add_subdirectory).
+if(NOT CMAKE_CROSSCOMPILING)
+  foreach(mode find_package subdirectory pkgconfig)
+    add_test(NAME package.${mode}
+      COMMAND ${CMAKE_COMMAND}
+        -DMODE=${mode}
+        -DRTOC_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+        -DRTOC_BINARY_DIR=${PROJECT_BINARY_DIR}
+        -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/package_${mode}
+        -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/package
+        -DCXX=${CMAKE_CXX_COMPILER}
+        -DGENERATOR=${CMAKE_GENERATOR}
+        -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.cmake)
+    set_tests_properties(package.${mode} PROPERTIES LABELS package TIMEOUT 300)
+  endforeach()
+  # The three consumers share nothing but the sources; the installed-tree ones
+  # each install into their own prefix, so they may run in parallel.
+endif()
