@@ -16,6 +16,14 @@ option(RTOC_BUILD_EXAMPLES "Build the examples" ${RTOC_IS_TOP_LEVEL})
 option(RTOC_INSTALL "Generate the install target" ${RTOC_IS_TOP_LEVEL})
 option(RTOC_NATIVE_ARCH "Use -march=native for benchmarks and examples (never for tests or the exported target)" ON)
 
+# ccache, when present, for rtoc's own builds (never forced on a consumer).
+if(RTOC_IS_TOP_LEVEL AND NOT DEFINED CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(RTOC_CCACHE ccache)
+  if(RTOC_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${RTOC_CCACHE})
+  endif()
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 include(GNUInstallDirs)
 

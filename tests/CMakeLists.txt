@@ -22,7 +22,21 @@ function(rtoc_add_test name)
                        PROPERTIES LABELS unit)
 endfunction()
 
+# Module test executables. Each is added once its first source file exists, so
+# that modules can land one at a time.
+function(rtoc_add_test_if_present name first_source)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${first_source})
+    rtoc_add_test(${name} ${first_source} ${ARGN})
+  endif()
+endfunction()
+
 rtoc_add_test(test_core core/test_core.cpp)
+rtoc_add_test_if_present(test_models core/test_models.cpp)
+rtoc_add_test_if_present(test_lqr lqr/test_lqr.cpp)
+rtoc_add_test_if_present(test_riccati_ipm qp/test_riccati_ipm.cpp)
+rtoc_add_test_if_present(test_dense_qp qp/test_dense_qp.cpp)
+rtoc_add_test_if_present(test_safety safety/test_safety.cpp)
+rtoc_add_test_if_present(test_ddp ddp/test_ddp.cpp)
 
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 add_executable(test_no_exceptions core/test_no_exceptions.cpp)
