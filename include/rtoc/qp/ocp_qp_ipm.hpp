@@ -1,0 +1,791 @@
+#pragma once
+/// \file
+/// \brief Primal–dual interior-point method for `rtoc::OcpQp`, generic over the
+/// Newton-system backend (`RiccatiIpm` uses the Riccati recursion, `OcpQpDenseIpm`
+/// a dense KKT LDLT; both run exactly the iterations written here).
+///
+/// Method: Mehrotra's predictor–corrector (S. Mehrotra, "On the implementation of a
+/// primal-dual interior point method", SIAM J. Optim. 2(4), 1992), in the slack form of
+/// HPIPM (G. Frison, M. Diehl, "HPIPM: a high-performance quadratic programming
+/// framework for model predictive control", IFAC 2020, Sec. 3), with the Newton step of
+/// the OCP structure solved by a Riccati recursion (C. V. Rao, S. J. Wright,
+/// J. B. Rawlings, "Application of interior-point methods to model predictive control",
+/// JOTA 99(3), 1998, Sec. 3).
+///
+/// Every finite side of every constraint row i (value v_i = x_i, u_i or (Cx + Du)_i) has
+/// a slack t > 0 and a multiplier lam > 0; a soft side also has an L1/L2 slack s > 0 with
+/// multiplier ls > 0:
+/// ```
+///   lower:  rq = v - lb + s - t = 0,   t lam = mu,   s ls = mu,   rs = Z s + z - lam - ls = 0
+///   upper:  rq = ub - v + s - t = 0    (same with v -> -v)
+///   stationarity  rx_k = Q x + S'u + q + A'pi_k - pi_{k-1} - G_x'(lam_l - lam_u)
+///                 ru_k = R u + S x + r + B'pi_k            - G_u'(lam_l - lam_u)
+///   dynamics      rb_k = A x + B u + b - x_{k+1}
+/// ```
+/// Math-to-code map of one Newton step (names as in the code, per side, masked rows = 0):
+/// ```
+///   W   = lam / t                                      (barrier Hessian, `w_l`, `w_u`)
+///   g   = (rc + lam rq) / t                            (rc: complementarity target residual)
+///   soft: Ws = Z + W + ls/s,  rho = rs + g + rcs/s,  Weff = W - W^2/Ws,  geff = g - W rho/Ws
+///   hard: Weff = W,  geff = g
+///   stage Hessian += G' diag(Weff_l + Weff_u) G      (x, u rows: diagonal; general rows: C, D)
+///   stage gradient  = r + G'(geff_l - geff_u)        -> backend: [H E'; E 0] d = -[r; rb]
+///   recovery:  ds = -(W dv + rho)/Ws,  dlam = -W (dv + ds) - g,  dt = dv + ds + rq,
+///              dls = -(rcs + ls ds)/s                (upper: dv -> -dv)
+/// ```
+/// The factorisation (everything that depends on W) is computed once per iteration; the
+/// predictor (rc = t lam) and corrector (rc = t lam + dt_aff dlam_aff - sigma mu,
+/// sigma = (mu_aff/mu)^3) differ only in right-hand sides and reuse it.
+///
+/// Termination on scaled residuals (all infinity norms):
+/// `|rx, ru, rs| <= tol_stationarity * max(1, |q, r, z|)`,
+/// `|rb| <= tol_equality * max(1, |b|, |x0|)`, `|rq| <= tol_inequality * max(1, |finite bounds|)`,
+/// `mu <= tol_complementarity * max(1, |q, r, z|)`.
+///
+/// Primal infeasibility (Farkas): with the dual iterate (pi, lam) and the constraint part
+/// of stationarity `h = E'pi - G'lam` (and `lam + ls` on soft sides), the problem is declared
+/// `Infeasible` when `cert = sum lam_l lb - lam_u ub + sum pi_k' b_k (+ x0 terms) > 0` and
+/// `|h|_inf <= tol_infeasibility * cert`: then every feasible point z has
+/// `|z|_inf >= 1 / (n_z tol_infeasibility)`, i.e. none exists at any practical scale.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+#include "rtoc/core/checks.hpp"
+#include "rtoc/core/linalg.hpp"
+#include "rtoc/core/status.hpp"
+#include "rtoc/core/types.hpp"
+#include "rtoc/qp/ocp_qp.hpp"
+
+namespace rtoc {
+
+/// \brief Initialisation levels of the interior-point iterate.
+enum class OcpQpWarmStart : unsigned char {
+  Cold,        ///< x = u = pi = 0 (x_0 = x0 when fixed), slacks from the bounds, lam = mu0 / t
+  Primal,      ///< x, u from the stored solution (after `shift()` if called); slacks/duals cold
+  PrimalDual,  ///< x, u, pi, lam, t, s from the stored solution, slacks and multipliers
+               ///< pushed to at least `warm_start_floor` (a complementary point stalls an IPM)
+};
+
+/// \brief Settings of the OCP-QP interior-point solvers (plain aggregate, in-class defaults).
+template <typename Scalar>
+struct OcpQpIpmSettings {
+  int max_iterations = 50;                     ///< iteration cap, >= 1
+  Scalar tol_stationarity = Scalar(1e-8);      ///< relative tolerance on |rx, ru, rs|, > 0
+  Scalar tol_equality = Scalar(1e-8);          ///< relative tolerance on |rb|, > 0
+  Scalar tol_inequality = Scalar(1e-8);        ///< relative tolerance on |rq|, > 0
+  Scalar tol_complementarity = Scalar(1e-8);   ///< relative tolerance on mu, > 0
+  Scalar tol_infeasibility = Scalar(1e-8);     ///< Farkas ratio |h| / cert, > 0 (see file comment)
+  Scalar mu0 = Scalar(1);                      ///< initial complementarity t lam (cold start), > 0
+  Scalar initial_slack = Scalar(1);            ///< lower floor of the cold-start slacks t, s, > 0
+  Scalar fraction_to_boundary = Scalar(0.995); ///< step factor tau in (0, 1)
+  Scalar min_step = Scalar(1e-10);             ///< steps below this count as stalled, in [0, 1)
+  int max_small_steps = 3;                     ///< consecutive stalled steps -> MinStepReached, >= 1
+  Scalar reg_primal = Scalar(0);               ///< shift added to the input Hessian blocks, >= 0
+  OcpQpWarmStart warm_start = OcpQpWarmStart::Cold;  ///< initialisation level
+  Scalar warm_start_floor = Scalar(1e-2);      ///< floor of t, lam, s, ls under PrimalDual, > 0
+
+  /// \brief Success when every field is in its documented range, else InvalidInput.
+  Status validate() const {
+    const bool ok = max_iterations >= 1 && tol_stationarity > 0 && tol_equality > 0 &&
+                    tol_inequality > 0 && tol_complementarity > 0 && tol_infeasibility > 0 &&
+                    mu0 > 0 && std::isfinite(mu0) && initial_slack > 0 && std::isfinite(initial_slack) &&
+                    fraction_to_boundary > 0 && fraction_to_boundary < 1 && min_step >= 0 &&
+                    min_step < 1 && max_small_steps >= 1 && reg_primal >= 0 &&
+                    std::isfinite(reg_primal) && warm_start_floor > 0 && std::isfinite(warm_start_floor);
+    return ok ? Status::Success : Status::InvalidInput;
+  }
+};
+
+/// \brief Result summary of an OCP-QP interior-point solve.
+template <typename Scalar>
+struct OcpQpIpmInfo {
+  Status status = Status::InvalidInput;  ///< outcome (see docs/qp.md for what to do about each)
+  int iterations = 0;                    ///< Newton iterations (factorisations) performed
+  Scalar res_stationarity = 0;           ///< |rx, ru, rs|_inf at the last iterate
+  Scalar res_equality = 0;               ///< |rb|_inf
+  Scalar res_inequality = 0;             ///< |rq|_inf
+  Scalar res_complementarity = 0;        ///< mu = (t'lam + s'ls) / m
+  Scalar objective = 0;                  ///< cost incl. soft penalties at the last iterate
+  Scalar step_primal = 0;                ///< step length of the last iteration (primal)
+  Scalar step_dual = 0;                  ///< step length of the last iteration (dual; = primal)
+  Scalar sigma = 0;                      ///< centring parameter of the last iteration
+  Index inequality_count = 0;            ///< m: finite constraint sides (+ soft slacks)
+};
+
+namespace detail {
+
+/// Per-stage iterate (primal, dual, slacks) of the OCP-QP IPM.
+template <typename Scalar, int NX, int NU, int NG>
+struct OcpIpmIterate {
+  static constexpr int NC = ocp_rows(NX, NU, NG);
+  Vec<Scalar, NX> x, pi;
+  Vec<Scalar, NU> u;
+  Vec<Scalar, NC> lam_l, lam_u, t_l, t_u, s_l, s_u, ls_l, ls_u;
+  OcpIpmIterate(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
+                Index ng = (NG == Dynamic ? 0 : NG))
+      : x(Vec<Scalar, NX>::Zero(nx)), pi(Vec<Scalar, NX>::Zero(nx)), u(Vec<Scalar, NU>::Zero(nu)),
+        lam_l(Vec<Scalar, NC>::Zero(nx + nu + ng)), lam_u(lam_l), t_l(lam_l), t_u(lam_l),
+        s_l(lam_l), s_u(lam_l), ls_l(lam_l), ls_u(lam_l) {}
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+/// Per-stage workspace shared between the IPM and its Newton backend.
+/// Backend inputs: `wx, wu, wg` (diagonal barrier additions on x, u and general rows),
+/// `hx, hu` (right-hand side: modified stationarity residuals), `rb` (dynamics residual).
+/// Backend outputs: `dx, du, dpi`.
+template <typename Scalar, int NX, int NU, int NG>
+struct OcpIpmWork {
+  static constexpr int NC = ocp_rows(NX, NU, NG);
+  Vec<Scalar, NX> wx, hx, rx, rb, dx, dpi, cx;
+  Vec<Scalar, NU> wu, hu, ru, du, cu;
+  Vec<Scalar, NG> wg, hg, vg;
+  Vec<Scalar, NC> ml, mu, msl, msu, lb, ub;           // masks (0/1) and sanitised bounds
+  Vec<Scalar, NC> v, rql, rqu, rsl, rsu;              // row values and residuals
+  Vec<Scalar, NC> rcl, rcu, rcsl, rcsu;               // complementarity right-hand sides
+  Vec<Scalar, NC> wl, wuu, wsl, wsu, gl, gu, rhol, rhou;  // elimination quantities
+  Vec<Scalar, NC> dv, dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
+  Vec<Scalar, NC> alam_l, alam_u, at_l, at_u, as_l, as_u, als_l, als_u;  // affine direction
+  OcpIpmWork(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
+             Index ng = (NG == Dynamic ? 0 : NG))
+      : wx(Vec<Scalar, NX>::Zero(nx)), hx(wx), rx(wx), rb(wx), dx(wx), dpi(wx), cx(wx),
+        wu(Vec<Scalar, NU>::Zero(nu)), hu(wu), ru(wu), du(wu), cu(wu),
+        wg(Vec<Scalar, NG>::Zero(ng)), hg(wg), vg(wg),
+        ml(Vec<Scalar, NC>::Zero(nx + nu + ng)), mu(ml), msl(ml), msu(ml), lb(ml), ub(ml), v(ml),
+        rql(ml), rqu(ml), rsl(ml), rsu(ml), rcl(ml), rcu(ml), rcsl(ml), rcsu(ml), wl(ml), wuu(ml),
+        wsl(ml), wsu(ml), gl(ml), gu(ml), rhol(ml), rhou(ml), dv(ml), dlam_l(ml), dlam_u(ml),
+        dt_l(ml), dt_u(ml), ds_l(ml), ds_u(ml), dls_l(ml), dls_u(ml), alam_l(ml), alam_u(ml),
+        at_l(ml), at_u(ml), as_l(ml), as_u(ml), als_l(ml), als_u(ml) {}
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+};
+
+}  // namespace detail
+
+/// \brief Primal–dual Mehrotra interior-point solver for `OcpQp`, generic over the
+/// Newton backend (see the file comment for the method and the math-to-code map).
+///
+/// A Backend provides `Backend(horizon, nx, nu, ng)`, `Status factorize(qp, work, x0_fixed,
+/// reg)` (reads `wx, wu, wg`) and `void solve(qp, work, x0_fixed)` (reads `hx, hu, rb`,
+/// writes `dx, du, dpi`) for the regularised Newton system
+/// `[H + G'WG, E'; E, 0] [dz; dpi] = -[h; rb]`.
+///
+/// \tparam Scalar float or double; \tparam NX, NU, NG, N sizes as in `OcpQp` (fixed or Dynamic)
+/// \tparam Backend the Newton-system solver
+template <typename Scalar, int NX, int NU, int NG, int N, class Backend>
+class OcpQpIpm {
+ public:
+  using Qp = OcpQp<Scalar, NX, NU, NG, N>;
+  using Settings = OcpQpIpmSettings<Scalar>;
+  using Info = OcpQpIpmInfo<Scalar>;
+  using Iterate = detail::OcpIpmIterate<Scalar, NX, NU, NG>;
+  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;
+  static constexpr int NC = ocp_rows(NX, NU, NG);
+  using StateVec = Vec<Scalar, NX>;
+  using InputVec = Vec<Scalar, NU>;
+  using RowVec = Vec<Scalar, NC>;
+
+  /// \brief Allocates every buffer once (the only allocating call).
+  /// \param[in] settings solver settings (validated by each solve())
+  /// \param[in] horizon N, \param[in] nx, nu, ng sizes (must equal the fixed template sizes)
+  explicit OcpQpIpm(const Settings& settings = {}, Index horizon = (N == Dynamic ? 1 : N),
+                    Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
+                    Index ng = (NG == Dynamic ? 0 : NG))
+      : settings_(settings),
+        backend_(horizon, nx, nu, ng),
+        it_(make_array<Iterate>(horizon, Iterate(nx, nu, ng))),
+        sol_(it_),
+        work_(make_array<Work>(horizon, Work(nx, nu, ng))),
+        n_(horizon), nx_(nx), nu_(nu), ng_(ng) {
+    assert((N == Dynamic || horizon == N) && "OcpQpIpm: horizon mismatch");
+    assert((NX == Dynamic || nx == NX) && (NU == Dynamic || nu == NU) && (NG == Dynamic || ng == NG) &&
+           "OcpQpIpm: size mismatch");
+  }
+
+  /// \brief Current settings (mutable; validated at the next solve()).
+  Settings& settings() noexcept { return settings_; }
+  const Settings& settings() const noexcept { return settings_; }
+
+  /// \brief Solve the QP. Allocation-free.
+  /// \param[in] qp problem data, sizes as given to the constructor (asserted)
+  /// \return info: Success, MaxIterations, MinStepReached, NotPositiveDefinite (a stage
+  ///         Hessian of the Newton system is not positive definite: the QP is not convex
+  ///         on the dynamics' null space), Infeasible, InvalidInput (bad settings or
+  ///         `qp.validate()` fails), NumericalFailure (non-finite iterate). The solution
+  ///         accessors change only on Success.
+  const Info& solve(const Qp& qp) {
+    assert(qp.horizon() == n_ && qp.nx() == nx_ && qp.nu() == nu_ && qp.ng() == ng_ &&
+           "OcpQpIpm::solve: problem sizes differ from the solver's");
+    info_ = Info{};
+    if (settings_.validate() != Status::Success || qp.validate() != Status::Success) {
+      info_.status = Status::InvalidInput;
+      return info_;
+    }
+    setup(qp);
+    initialise(qp);
+    int small_steps = 0;
+    for (int iter = 0;; ++iter) {
+      const Scalar mu = residuals(qp);
+      if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
+          !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
+        info_.status = Status::NumericalFailure;
+        return info_;
+      }
+      if (converged()) {
+        info_.objective = objective(qp);
+        sol_ = it_;
+        has_solution_ = true;
+        info_.status = Status::Success;
+        return info_;
+      }
+      if (m_ > 0 && infeasible(qp)) {
+        info_.status = Status::Infeasible;
+        return info_;
+      }
+      if (iter >= settings_.max_iterations) {
+        info_.status = Status::MaxIterations;
+        return info_;
+      }
+      // One factorisation per iteration, shared by predictor and corrector.
+      barrier_hessian(qp);
+      const Status fs = backend_.factorize(qp, work_, qp.x0_fixed, settings_.reg_primal);
+      ++info_.iterations;
+      if (fs != Status::Success) {
+        info_.status = fs;
+        return info_;
+      }
+      // Predictor (affine scaling): rc = t lam.
+      complementarity_rhs(Scalar(0), Scalar(0), false);
+      newton_direction(qp);
+      Scalar alpha = Scalar(1);
+      if (m_ > 0) {
+        const Scalar alpha_aff = max_step();
+        const Scalar mu_aff = mu_after(alpha_aff);
+        const Scalar ratio = std::max(Scalar(0), mu_aff / mu);
+        const Scalar sigma = ratio * ratio * ratio;
+        info_.sigma = sigma;
+        save_affine();
+        // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu (same factorisation).
+        complementarity_rhs(sigma, mu, true);
+        newton_direction(qp);
+        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * max_step());
+      }
+      info_.step_primal = info_.step_dual = alpha;
+      update(alpha);
+      if (alpha < settings_.min_step) {
+        if (++small_steps >= settings_.max_small_steps) {
+          residuals(qp);
+          info_.status = Status::MinStepReached;
+          return info_;
+        }
+      } else {
+        small_steps = 0;
+      }
+    }
+  }
+
+  /// \brief Info of the last solve().
+  const Info& info() const noexcept { return info_; }
+  /// \brief True once a solve() has succeeded (the accessors below are then meaningful).
+  bool has_solution() const noexcept { return has_solution_; }
+
+  /// \brief State x_k of the last successful solve (k = 0..N, size nx).
+  const StateVec& x(Index k) const { return sol_[idx(k)].x; }
+  /// \brief Input u_k of the last successful solve (k = 0..N-1, size nu).
+  const InputVec& u(Index k) const {
+    assert(k < n_);
+    return sol_[idx(k)].u;
+  }
+  /// \brief Dynamics multiplier pi_k of x_{k+1} = A x_k + B u_k + b_k (k = 0..N-1, size nx),
+  /// sign convention of the Lagrangian `f + sum pi_k'(A x_k + B u_k + b_k - x_{k+1})`.
+  const StateVec& pi(Index k) const {
+    assert(k < n_);
+    return sol_[idx(k)].pi;
+  }
+  /// \brief Multipliers of the lower sides of stage k's rows `[x; u; g]` (size nc, >= 0;
+  /// 0 for absent sides).
+  const RowVec& lam_lower(Index k) const { return sol_[idx(k)].lam_l; }
+  /// \brief Multipliers of the upper sides of stage k's rows (size nc, >= 0).
+  const RowVec& lam_upper(Index k) const { return sol_[idx(k)].lam_u; }
+  /// \brief Soft slacks s_l of stage k (size nc; 0 on hard sides).
+  const RowVec& slack_lower(Index k) const { return sol_[idx(k)].s_l; }
+  /// \brief Soft slacks s_u of stage k (size nc; 0 on hard sides).
+  const RowVec& slack_upper(Index k) const { return sol_[idx(k)].s_u; }
+  /// \brief Constraint slacks t_l = v - lb + s_l of stage k (size nc; 0 on absent sides).
+  const RowVec& margin_lower(Index k) const { return sol_[idx(k)].t_l; }
+  /// \brief Constraint slacks t_u = ub - v + s_u of stage k (size nc).
+  const RowVec& margin_upper(Index k) const { return sol_[idx(k)].t_u; }
+
+  /// \brief Shift the stored solution one stage forward (x_k <- x_{k+1}, ..., last stage
+  /// repeated), as the warm start of a receding-horizon re-solve.
+  void shift() {
+    for (Index k = 0; k < n_; ++k) {
+      Iterate& a = sol_[idx(k)];
+      const Iterate& b = sol_[idx(k + 1)];
+      a.x = b.x;
+      a.lam_l.head(nx_) = b.lam_l.head(nx_);
+      a.lam_u.head(nx_) = b.lam_u.head(nx_);
+      a.t_l.head(nx_) = b.t_l.head(nx_);
+      a.t_u.head(nx_) = b.t_u.head(nx_);
+      if (k + 1 < n_) {
+        a.u = b.u;
+        a.pi = b.pi;
+        a.lam_l = b.lam_l;
+        a.lam_u = b.lam_u;
+        a.t_l = b.t_l;
+        a.t_u = b.t_u;
+        a.s_l = b.s_l;
+        a.s_u = b.s_u;
+        a.ls_l = b.ls_l;
+        a.ls_u = b.ls_u;
+      }
+    }
+  }
+
+  /// \brief The Newton backend (for the Riccati backend: gains of the last factorisation).
+  const Backend& backend() const noexcept { return backend_; }
+
+  Index horizon() const noexcept { return n_; }  ///< N
+  Index nx() const noexcept { return nx_; }      ///< state size
+  Index nu() const noexcept { return nu_; }      ///< input size
+  Index ng() const noexcept { return ng_; }      ///< general rows per stage
+
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+
+ protected:
+  template <typename T>
+  static StageArray<T, N> make_array(Index horizon, const T& proto) {
+    if constexpr (N == Dynamic) {
+      return StageArray<T, N>(size_t(horizon + 1), proto);
+    } else {
+      (void)horizon;
+      StageArray<T, N> a;
+      for (auto& s : a) s = proto;
+      return a;
+    }
+  }
+  static size_t idx(Index k) { return size_t(k); }
+
+  /// Masks, sanitised bounds, problem scales and the inequality count m.
+  void setup(const Qp& qp) {
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    m_ = 0;
+    Scalar stat = 1, eq = 1, ineq = 1;
+    if (qp.x0_fixed) eq = std::max(eq, Scalar(qp.x0.template lpNorm<Eigen::Infinity>()));
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      Work& w = work_[idx(k)];
+      const bool term = (k == n_);
+      w.lb.head(nx_) = s.lbx;
+      w.ub.head(nx_) = s.ubx;
+      w.lb.segment(nx_, nu_) = s.lbu;
+      w.ub.segment(nx_, nu_) = s.ubu;
+      w.lb.tail(ng_) = s.lg;
+      w.ub.tail(ng_) = s.ug;
+      for (Index i = 0; i < nx_ + nu_ + ng_; ++i) {
+        bool active = true;
+        if (i < nx_ && k == 0 && qp.x0_fixed) active = false;  // x0 eliminated
+        if (i >= nx_ && i < nx_ + nu_ && term) active = false;  // no inputs at stage N
+        const bool has_l = active && w.lb(i) > -inf;
+        const bool has_u = active && w.ub(i) < inf;
+        const bool soft_l = has_l && (s.zl(i) > 0 || s.Zl(i) > 0);
+        const bool soft_u = has_u && (s.zu(i) > 0 || s.Zu(i) > 0);
+        w.ml(i) = has_l ? Scalar(1) : Scalar(0);
+        w.mu(i) = has_u ? Scalar(1) : Scalar(0);
+        w.msl(i) = soft_l ? Scalar(1) : Scalar(0);
+        w.msu(i) = soft_u ? Scalar(1) : Scalar(0);
+        if (!has_l) w.lb(i) = 0;
+        if (!has_u) w.ub(i) = 0;
+        if (has_l) ineq = std::max(ineq, Scalar(std::abs(w.lb(i))));
+        if (has_u) ineq = std::max(ineq, Scalar(std::abs(w.ub(i))));
+        m_ += Index(has_l) + Index(has_u) + Index(soft_l) + Index(soft_u);
+        if (soft_l) stat = std::max(stat, Scalar(s.zl(i)));
+        if (soft_u) stat = std::max(stat, Scalar(s.zu(i)));
+      }
+      stat = std::max(stat, Scalar(s.q.template lpNorm<Eigen::Infinity>()));
+      if (!term) {
+        stat = std::max(stat, Scalar(s.r.template lpNorm<Eigen::Infinity>()));
+        eq = std::max(eq, Scalar(s.b.template lpNorm<Eigen::Infinity>()));
+      }
+    }
+    scale_stat_ = stat;
+    scale_eq_ = eq;
+    scale_ineq_ = ineq;
+    info_.inequality_count = m_;
+  }
+
+  void initialise(const Qp& qp) {
+    const OcpQpWarmStart ws = has_solution_ ? settings_.warm_start : OcpQpWarmStart::Cold;
+    const Scalar floor = settings_.warm_start_floor;
+    for (Index k = 0; k <= n_; ++k) {
+      Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      const Iterate& p = sol_[idx(k)];
+      if (ws == OcpQpWarmStart::Cold) {
+        z.x.setZero();
+        z.u.setZero();
+        z.pi.setZero();
+      } else {
+        z.x = p.x;
+        z.u = p.u;
+        if (ws == OcpQpWarmStart::PrimalDual) z.pi = p.pi; else z.pi.setZero();
+      }
+      if (k == 0 && qp.x0_fixed) z.x = qp.x0;
+      row_values(qp, k, z, w.v);
+      if (ws == OcpQpWarmStart::PrimalDual) {
+        z.s_l = w.msl.cwiseProduct(p.s_l.cwiseMax(floor));
+        z.s_u = w.msu.cwiseProduct(p.s_u.cwiseMax(floor));
+        z.ls_l = w.msl.cwiseProduct(p.ls_l.cwiseMax(floor));
+        z.ls_u = w.msu.cwiseProduct(p.ls_u.cwiseMax(floor));
+        z.t_l = w.ml.cwiseProduct(p.t_l.cwiseMax(floor)) + (RowVec::Ones(w.ml.size()) - w.ml);
+        z.t_u = w.mu.cwiseProduct(p.t_u.cwiseMax(floor)) + (RowVec::Ones(w.mu.size()) - w.mu);
+        z.lam_l = w.ml.cwiseProduct(p.lam_l.cwiseMax(floor));
+        z.lam_u = w.mu.cwiseProduct(p.lam_u.cwiseMax(floor));
+        continue;
+      }
+      const Scalar s0 = settings_.initial_slack, mu0 = settings_.mu0;
+      for (Index i = 0; i < w.v.size(); ++i) {
+        z.s_l(i) = w.msl(i) * s0;
+        z.s_u(i) = w.msu(i) * s0;
+        z.ls_l(i) = w.msl(i) * mu0 / s0;
+        z.ls_u(i) = w.msu(i) * mu0 / s0;
+        z.t_l(i) = w.ml(i) > 0 ? std::max(w.v(i) - w.lb(i) + z.s_l(i), s0) : Scalar(1);
+        z.t_u(i) = w.mu(i) > 0 ? std::max(w.ub(i) - w.v(i) + z.s_u(i), s0) : Scalar(1);
+        z.lam_l(i) = w.ml(i) * mu0 / z.t_l(i);
+        z.lam_u(i) = w.mu(i) * mu0 / z.t_u(i);
+      }
+    }
+  }
+
+  /// v = [x; u; C x + D u] of stage k (u part zero at stage N).
+  void row_values(const Qp& qp, Index k, const Iterate& z, RowVec& v) const {
+    const auto& s = qp[k];
+    v.head(nx_) = z.x;
+    if (k < n_) {
+      v.segment(nx_, nu_) = z.u;
+      v.tail(ng_).noalias() = s.C * z.x;
+      v.tail(ng_).noalias() += s.D * z.u;
+    } else {
+      v.segment(nx_, nu_).setZero();
+      v.tail(ng_).noalias() = s.C * z.x;
+    }
+  }
+
+  /// All residuals, their norms in info_, and mu (returned).
+  Scalar residuals(const Qp& qp) {
+    Scalar rs = 0, re = 0, ri = 0, comp = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      const bool term = (k == n_);
+      row_values(qp, k, z, w.v);
+      w.rql = w.ml.cwiseProduct(w.v - w.lb + z.s_l - z.t_l);
+      w.rqu = w.mu.cwiseProduct(w.ub - w.v + z.s_u - z.t_u);
+      w.rsl = w.msl.cwiseProduct(s.Zl.cwiseProduct(z.s_l) + s.zl - z.lam_l - z.ls_l);
+      w.rsu = w.msu.cwiseProduct(s.Zu.cwiseProduct(z.s_u) + s.zu - z.lam_u - z.ls_u);
+      comp += z.t_l.cwiseProduct(z.lam_l).dot(w.ml) + z.t_u.cwiseProduct(z.lam_u).dot(w.mu) +
+              z.s_l.cwiseProduct(z.ls_l).dot(w.msl) + z.s_u.cwiseProduct(z.ls_u).dot(w.msu);
+      // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u).
+      w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier
+      w.cx = -w.dv.head(nx_);
+      w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
+      if (k > 0) w.cx -= it_[idx(k - 1)].pi;
+      w.rx = w.cx;
+      w.rx.noalias() += s.Q * z.x;
+      w.rx += s.q;
+      if (!term) {
+        w.cx.noalias() += s.A.transpose() * z.pi;
+        w.rx.noalias() += s.A.transpose() * z.pi;
+        w.rx.noalias() += s.S.transpose() * z.u;
+        w.cu = -w.dv.segment(nx_, nu_);
+        w.cu.noalias() -= s.D.transpose() * w.dv.tail(ng_);
+        w.cu.noalias() += s.B.transpose() * z.pi;
+        w.ru = w.cu;
+        w.ru.noalias() += s.R * z.u;
+        w.ru.noalias() += s.S * z.x;
+        w.ru += s.r;
+        w.rb = s.b - it_[idx(k + 1)].x;
+        w.rb.noalias() += s.A * z.x;
+        w.rb.noalias() += s.B * z.u;
+        rs = std::max(rs, inf_norm(w.ru));
+        re = std::max(re, inf_norm(w.rb));
+      } else {
+        w.cu.setZero();
+        w.ru.setZero();
+      }
+      if (k > 0 || !qp.x0_fixed) rs = std::max(rs, inf_norm(w.rx));
+      rs = std::max(rs, std::max(inf_norm(w.rsl), inf_norm(w.rsu)));
+      ri = std::max(ri, std::max(inf_norm(w.rql), inf_norm(w.rqu)));
+    }
+    info_.res_stationarity = rs;
+    info_.res_equality = re;
+    info_.res_inequality = ri;
+    const Scalar mu = m_ > 0 ? comp / Scalar(m_) : Scalar(0);
+    info_.res_complementarity = mu;
+    return mu;
+  }
+
+  bool converged() const {
+    return info_.res_stationarity <= settings_.tol_stationarity * scale_stat_ &&
+           info_.res_equality <= settings_.tol_equality * scale_eq_ &&
+           info_.res_inequality <= settings_.tol_inequality * scale_ineq_ &&
+           info_.res_complementarity <= settings_.tol_complementarity * scale_stat_;
+  }
+
+  /// Farkas test of the file comment on the current dual iterate.
+  bool infeasible(const Qp& qp) const {
+    Scalar cert = 0, h = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = it_[idx(k)];
+      const Work& w = work_[idx(k)];
+      cert += w.lb.dot(z.lam_l.cwiseProduct(w.ml)) - w.ub.dot(z.lam_u.cwiseProduct(w.mu));
+      if (k < n_) {
+        cert += s.b.dot(z.pi);
+        h = std::max(h, inf_norm(w.cu));
+      }
+      if (k == 0 && qp.x0_fixed) {
+        // x_0 = x0 is data: its column contributes x0' c_0 to the certificate.
+        cert += qp.x0.dot(w.cx);
+      } else {
+        h = std::max(h, inf_norm(w.cx));
+      }
+      for (Index i = 0; i < w.v.size(); ++i) {
+        if (w.msl(i) > 0) h = std::max(h, Scalar(std::abs(z.lam_l(i) + z.ls_l(i))));
+        if (w.msu(i) > 0) h = std::max(h, Scalar(std::abs(z.lam_u(i) + z.ls_u(i))));
+      }
+    }
+    return cert > 0 && h <= settings_.tol_infeasibility * cert;
+  }
+
+  /// W, Ws and the diagonal additions wx, wu, wg handed to the backend.
+  void barrier_hessian(const Qp& qp) {
+    for (Index k = 0; k <= n_; ++k) {
+      const Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      w.wl = w.ml.cwiseProduct(z.lam_l.cwiseQuotient(z.t_l));
+      w.wuu = w.mu.cwiseProduct(z.lam_u.cwiseQuotient(z.t_u));
+      w.dv.setZero();  // scratch: Weff_l + Weff_u
+      for (Index i = 0; i < w.v.size(); ++i) {
+        Scalar el = w.wl(i), eu = w.wuu(i);
+        if (w.msl(i) > 0) {
+          w.wsl(i) = qp[k].Zl(i) + w.wl(i) + z.ls_l(i) / z.s_l(i);
+          el = w.wl(i) - w.wl(i) * w.wl(i) / w.wsl(i);
+        } else {
+          w.wsl(i) = 1;
+        }
+        if (w.msu(i) > 0) {
+          w.wsu(i) = qp[k].Zu(i) + w.wuu(i) + z.ls_u(i) / z.s_u(i);
+          eu = w.wuu(i) - w.wuu(i) * w.wuu(i) / w.wsu(i);
+        } else {
+          w.wsu(i) = 1;
+        }
+        w.dv(i) = el + eu;
+      }
+      w.wx = w.dv.head(nx_);
+      w.wu = w.dv.segment(nx_, nu_);
+      w.wg = w.dv.tail(ng_);
+    }
+  }
+
+  /// Complementarity right-hand sides rc (predictor: t lam; corrector: + dt dlam - sigma mu).
+  void complementarity_rhs(Scalar sigma, Scalar mu, bool corrector) {
+    const Scalar smu = sigma * mu;
+    for (Index k = 0; k <= n_; ++k) {
+      const Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      w.rcl = z.t_l.cwiseProduct(z.lam_l);
+      w.rcu = z.t_u.cwiseProduct(z.lam_u);
+      w.rcsl = z.s_l.cwiseProduct(z.ls_l);
+      w.rcsu = z.s_u.cwiseProduct(z.ls_u);
+      if (corrector) {
+        w.rcl.array() += w.at_l.array() * w.alam_l.array() - smu;
+        w.rcu.array() += w.at_u.array() * w.alam_u.array() - smu;
+        w.rcsl.array() += w.as_l.array() * w.als_l.array() - smu;
+        w.rcsu.array() += w.as_u.array() * w.als_u.array() - smu;
+      }
+      w.rcl = w.rcl.cwiseProduct(w.ml);
+      w.rcu = w.rcu.cwiseProduct(w.mu);
+      w.rcsl = w.rcsl.cwiseProduct(w.msl);
+      w.rcsu = w.rcsu.cwiseProduct(w.msu);
+    }
+  }
+
+  /// Right-hand side from the residuals, backend solve, recovery of the inequality directions.
+  void newton_direction(const Qp& qp) {
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      // g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws.
+      w.gl = w.ml.cwiseProduct((w.rcl + z.lam_l.cwiseProduct(w.rql)).cwiseQuotient(z.t_l));
+      w.gu = w.mu.cwiseProduct((w.rcu + z.lam_u.cwiseProduct(w.rqu)).cwiseQuotient(z.t_u));
+      w.rhol.setZero();
+      w.rhou.setZero();
+      w.dv = w.gl - w.gu;  // scratch: geff_l - geff_u
+      for (Index i = 0; i < w.v.size(); ++i) {
+        if (w.msl(i) > 0) {
+          w.rhol(i) = w.rsl(i) + w.gl(i) + w.rcsl(i) / z.s_l(i);
+          w.dv(i) -= w.wl(i) * w.rhol(i) / w.wsl(i);
+        }
+        if (w.msu(i) > 0) {
+          w.rhou(i) = w.rsu(i) + w.gu(i) + w.rcsu(i) / z.s_u(i);
+          w.dv(i) += w.wuu(i) * w.rhou(i) / w.wsu(i);
+        }
+      }
+      w.hx = w.rx + w.dv.head(nx_);
+      w.hx.noalias() += s.C.transpose() * w.dv.tail(ng_);
+      if (k < n_) {
+        w.hu = w.ru + w.dv.segment(nx_, nu_);
+        w.hu.noalias() += s.D.transpose() * w.dv.tail(ng_);
+      } else {
+        w.hu.setZero();
+      }
+    }
+    backend_.solve(qp, work_, qp.x0_fixed);
+    if (qp.x0_fixed) work_[0].dx.setZero();
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = it_[idx(k)];
+      Work& w = work_[idx(k)];
+      w.dv.head(nx_) = w.dx;
+      if (k < n_) {
+        w.dv.segment(nx_, nu_) = w.du;
+        w.dv.tail(ng_).noalias() = s.C * w.dx;
+        w.dv.tail(ng_).noalias() += s.D * w.du;
+      } else {
+        w.dv.segment(nx_, nu_).setZero();
+        w.dv.tail(ng_).noalias() = s.C * w.dx;
+      }
+      for (Index i = 0; i < w.v.size(); ++i) {
+        const Scalar dv = w.dv(i);
+        if (w.ml(i) > 0) {
+          const Scalar ds = w.msl(i) > 0 ? -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i) : Scalar(0);
+          w.ds_l(i) = ds;
+          w.dlam_l(i) = -w.wl(i) * (dv + ds) - w.gl(i);
+          w.dt_l(i) = dv + ds + w.rql(i);
+          w.dls_l(i) = w.msl(i) > 0 ? -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i) : Scalar(0);
+        } else {
+          w.ds_l(i) = w.dlam_l(i) = w.dt_l(i) = w.dls_l(i) = 0;
+        }
+        if (w.mu(i) > 0) {
+          const Scalar ds = w.msu(i) > 0 ? -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i) : Scalar(0);
+          w.ds_u(i) = ds;
+          w.dlam_u(i) = -w.wuu(i) * (-dv + ds) - w.gu(i);
+          w.dt_u(i) = -dv + ds + w.rqu(i);
+          w.dls_u(i) = w.msu(i) > 0 ? -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i) : Scalar(0);
+        } else {
+          w.ds_u(i) = w.dlam_u(i) = w.dt_u(i) = w.dls_u(i) = 0;
+        }
+      }
+    }
+  }
+
+  static void ratio(const RowVec& v, const RowVec& dv, Scalar& a) {
+    for (Index i = 0; i < v.size(); ++i)
+      if (dv(i) < 0) a = std::min(a, -v(i) / dv(i));
+  }
+
+  /// Largest alpha in (0, 1] keeping t, lam, s, ls >= 0 along the current direction.
+  Scalar max_step() const {
+    Scalar a = 1;
+    for (Index k = 0; k <= n_; ++k) {
+      const Iterate& z = it_[idx(k)];
+      const Work& w = work_[idx(k)];
+      ratio(z.t_l, w.dt_l, a);
+      ratio(z.t_u, w.dt_u, a);
+      ratio(z.lam_l, w.dlam_l, a);
+      ratio(z.lam_u, w.dlam_u, a);
+      ratio(z.s_l, w.ds_l, a);
+      ratio(z.s_u, w.ds_u, a);
+      ratio(z.ls_l, w.dls_l, a);
+      ratio(z.ls_u, w.dls_u, a);
+    }
+    return a;
+  }
+
+  /// mu at the trial point (t + a dt)'(lam + a dlam) / m.
+  Scalar mu_after(Scalar a) const {
+    Scalar c = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const Iterate& z = it_[idx(k)];
+      const Work& w = work_[idx(k)];
+      c += ((z.t_l + a * w.dt_l).cwiseProduct(z.lam_l + a * w.dlam_l)).dot(w.ml) +
+           ((z.t_u + a * w.dt_u).cwiseProduct(z.lam_u + a * w.dlam_u)).dot(w.mu) +
+           ((z.s_l + a * w.ds_l).cwiseProduct(z.ls_l + a * w.dls_l)).dot(w.msl) +
+           ((z.s_u + a * w.ds_u).cwiseProduct(z.ls_u + a * w.dls_u)).dot(w.msu);
+    }
+    return c / Scalar(m_);
+  }
+
+  void save_affine() {
+    for (Index k = 0; k <= n_; ++k) {
+      Work& w = work_[idx(k)];
+      w.at_l = w.dt_l;
+      w.at_u = w.dt_u;
+      w.alam_l = w.dlam_l;
+      w.alam_u = w.dlam_u;
+      w.as_l = w.ds_l;
+      w.as_u = w.ds_u;
+      w.als_l = w.dls_l;
+      w.als_u = w.dls_u;
+    }
+  }
+
+  void update(Scalar a) {
+    for (Index k = 0; k <= n_; ++k) {
+      Iterate& z = it_[idx(k)];
+      const Work& w = work_[idx(k)];
+      z.x += a * w.dx;
+      if (k < n_) {
+        z.u += a * w.du;
+        z.pi += a * w.dpi;
+      }
+      z.t_l += a * w.dt_l;
+      z.t_u += a * w.dt_u;
+      z.lam_l += a * w.dlam_l;
+      z.lam_u += a * w.dlam_u;
+      z.s_l += a * w.ds_l;
+      z.s_u += a * w.ds_u;
+      z.ls_l += a * w.dls_l;
+      z.ls_u += a * w.dls_u;
+    }
+  }
+
+  Scalar objective(const Qp& qp) const {
+    Scalar f = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = it_[idx(k)];
+      f += Scalar(0.5) * z.x.dot(s.Q * z.x) + s.q.dot(z.x);
+      if (k < n_) f += Scalar(0.5) * z.u.dot(s.R * z.u) + z.u.dot(s.S * z.x) + s.r.dot(z.u);
+      const Work& w = work_[idx(k)];
+      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l.cwiseAbs2())).dot(w.msl) +
+           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u.cwiseAbs2())).dot(w.msu);
+    }
+    return f;
+  }
+
+  template <typename V>
+  static Scalar inf_norm(const V& v) {
+    Scalar n = 0;
+    for (Index i = 0; i < v.size(); ++i) n = std::max(n, Scalar(std::abs(v(i))));
+    return n;
+  }
+
+  Settings settings_;
+  Backend backend_;
+  StageArray<Iterate, N> it_;   // current iterate
+  StageArray<Iterate, N> sol_;  // last successful solution
+  StageArray<Work, N> work_;
+  Info info_;
+  Index n_, nx_, nu_, ng_;
+  Index m_ = 0;
+  Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
+  bool has_solution_ = false;
+};
+
+}  // namespace rtoc

@@ -1,0 +1,271 @@
+#pragma once
+/// \file
+/// \brief `rtoc::RiccatiIpm`: the OCP-QP interior-point method of qp/ocp_qp_ipm.hpp with
+/// each Newton system solved by a backward Riccati recursion and a forward substitution,
+/// O(N (nx + nu)^3) per iteration and never a dense KKT matrix.
+///
+/// Newton system per iteration (barrier-augmented stage data, W from the inequalities):
+/// ```
+///   min  sum_k 0.5 [dx;du]' [Qt St'; St Rt] [dx;du] + hx'dx + hu'du  + 0.5 dx_N'Qt_N dx_N + hx_N'dx_N
+///   s.t. dx_{k+1} = A dx_k + B du_k + rb_k,     dx_0 = 0 when x0 is fixed
+///   Qt = Q + diag(wx) + C' diag(wg) C,  Rt = R + diag(wu) + D' diag(wg) D + reg I,  St = S + D' diag(wg) C
+/// ```
+/// Classical Riccati recursion (Rao, Wright, Rawlings 1998, Sec. 3; the form HPIPM found
+/// fastest at small sizes, Frison & Diehl 2020), math-to-code map:
+/// ```
+///   factorize:  P_N = Qt_N
+///     k = N-1..0:  PA = P_{k+1} A,  PB = P_{k+1} B                  (pa, pb)
+///                  Re = Rt + B'PB = L L'                             (re, llt: Cholesky, else NotPositiveDefinite)
+///                  Ge = St + B'PA,  K_k = -Re^{-1} Ge                (ge, K)
+///                  P_k = Qt + A'PA + Ge'K_k,  symmetrised            (skipped at k = 0 when x0 fixed)
+///     free x0:     P_0 = L0 L0'                                      (llt0)
+///   solve:      p_N = hx_N
+///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
+///                  k_k = -Re^{-1} g,  p_k = hx_k + A'w + K_k'g
+///     forward:     dx_0 = 0 (fixed) or -P_0^{-1} p_0
+///                  du_k = K_k dx_k + k_k,  dx_{k+1} = A dx_k + B du_k + rb_k,
+///                  dpi_k = P_{k+1} dx_{k+1} + p_{k+1}
+/// ```
+/// Flops of one factorisation (leading terms, general rows excluded): per stage
+/// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (Cholesky)
+/// + 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`; one solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <cassert>
+
+#include "rtoc/core/linalg.hpp"
+#include "rtoc/core/status.hpp"
+#include "rtoc/core/types.hpp"
+#include "rtoc/qp/ocp_qp.hpp"
+#include "rtoc/qp/ocp_qp_ipm.hpp"
+
+namespace rtoc {
+
+/// \brief Riccati-recursion backend of `OcpQpIpm` (see the file comment); also the owner
+/// of the feedback gains `K_k` and value-function Hessians `P_k` of the last factorisation.
+/// \tparam Scalar, NX, NU, NG, N as in `OcpQp`
+template <typename Scalar, int NX, int NU, int NG, int N>
+class RiccatiBackend {
+ public:
+  using Qp = OcpQp<Scalar, NX, NU, NG, N>;
+  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;
+  using GainMat = Mat<Scalar, NU, NX>;
+  using StateMat = SqMat<Scalar, NX>;
+
+  /// Per-stage factor data.
+  struct StageFactor {
+    StateMat P, pa;
+    Mat<Scalar, NX, NU> pb;
+    SqMat<Scalar, NU> re;
+    GainMat ge, K;
+    Vec<Scalar, NU> kff, g;
+    Vec<Scalar, NX> p, w;
+    Eigen::LLT<SqMat<Scalar, NU>, Eigen::Lower> llt;
+    explicit StageFactor(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU))
+        : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), pb(Mat<Scalar, NX, NU>::Zero(nx, nu)),
+          re(SqMat<Scalar, NU>::Zero(nu, nu)), ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
+          kff(Vec<Scalar, NU>::Zero(nu)), g(Vec<Scalar, NU>::Zero(nu)), p(Vec<Scalar, NX>::Zero(nx)),
+          w(Vec<Scalar, NX>::Zero(nx)), llt(nu) {}
+    EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  };
+
+  /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates once.
+  RiccatiBackend(Index horizon, Index nx, Index nu, Index ng)
+      : f_(make(horizon, StageFactor(nx, nu))), llt0_(nx), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
+    gc_.setZero();
+    gd_.setZero();
+  }
+
+  /// \brief Backward matrix recursion (reads wx, wu, wg of `work`).
+  /// \return Success, or NotPositiveDefinite when some Re_k (or P_0 with x0 free) is not
+  ///         numerically positive definite, or NumericalFailure for a non-finite factor
+  Status factorize(const Qp& qp, const StageArray<Work, N>& work, bool x0_fixed, Scalar reg) {
+    valid_ = false;
+    {
+      const auto& s = qp[n_];
+      const Work& w = work[size_t(n_)];
+      StageFactor& f = f_[size_t(n_)];
+      f.P = s.Q;
+      f.P.diagonal() += w.wx;
+      add_general(s.C, w.wg, f.P);
+    }
+    for (Index k = n_ - 1; k >= 0; --k) {
+      const auto& s = qp[k];
+      const Work& w = work[size_t(k)];
+      StageFactor& f = f_[size_t(k)];
+      const StateMat& P1 = f_[size_t(k + 1)].P;
+      f.pa.noalias() = P1 * s.A;
+      f.pb.noalias() = P1 * s.B;
+      f.re = s.R;
+      f.re.diagonal() += w.wu;
+      f.re.diagonal().array() += reg;
+      f.re.noalias() += s.B.transpose() * f.pb;
+      f.ge = s.S;
+      f.ge.noalias() += s.B.transpose() * f.pa;
+      if (qp.ng() > 0) {
+        gd_ = w.wg.asDiagonal() * s.D;
+        f.re.noalias() += s.D.transpose() * gd_;
+        f.ge.noalias() += gd_.transpose() * s.C;
+      }
+      f.llt.compute(f.re);
+      if (f.llt.info() != Eigen::Success || !pivots_ok(f.llt.matrixLLT(), f.re))
+        return Status::NotPositiveDefinite;
+      f.K = -f.ge;
+      f.llt.solveInPlace(f.K);
+      if (k == 0 && x0_fixed) break;
+      f.P = s.Q;
+      f.P.diagonal() += w.wx;
+      add_general(s.C, w.wg, f.P);
+      f.P.noalias() += s.A.transpose() * f.pa;
+      f.P.noalias() += f.ge.transpose() * f.K;
+      symmetrize(f.P);
+    }
+    if (!x0_fixed) {
+      llt0_.compute(f_[0].P);
+      if (llt0_.info() != Eigen::Success || !pivots_ok(llt0_.matrixLLT(), f_[0].P))
+        return Status::NotPositiveDefinite;
+    }
+    if (!all_finite(f_[0].K)) return Status::NumericalFailure;
+    valid_ = true;
+    return Status::Success;
+  }
+
+  /// \brief Backward vector recursion and forward substitution (reads hx, hu, rb; writes
+  /// dx, du, dpi of `work`). Requires a successful factorize().
+  void solve(const Qp& qp, StageArray<Work, N>& work, bool x0_fixed) {
+    assert(valid_ && "RiccatiBackend::solve without a valid factorisation");
+    f_[size_t(n_)].p = work[size_t(n_)].hx;
+    for (Index k = n_ - 1; k >= 0; --k) {
+      const auto& s = qp[k];
+      const Work& w = work[size_t(k)];
+      StageFactor& f = f_[size_t(k)];
+      const StageFactor& f1 = f_[size_t(k + 1)];
+      f.w = f1.p;
+      f.w.noalias() += f1.P * w.rb;
+      f.g = w.hu;
+      f.g.noalias() += s.B.transpose() * f.w;
+      f.kff = -f.g;
+      f.llt.solveInPlace(f.kff);
+      if (k == 0 && x0_fixed) break;
+      f.p = w.hx;
+      f.p.noalias() += s.A.transpose() * f.w;
+      f.p.noalias() += f.K.transpose() * f.g;
+    }
+    Work& w0 = work[0];
+    if (x0_fixed) {
+      w0.dx.setZero();
+    } else {
+      w0.dx = -f_[0].p;
+      llt0_.solveInPlace(w0.dx);
+    }
+    for (Index k = 0; k < n_; ++k) {
+      const auto& s = qp[k];
+      Work& w = work[size_t(k)];
+      Work& w1 = work[size_t(k + 1)];
+      const StageFactor& f = f_[size_t(k)];
+      const StageFactor& f1 = f_[size_t(k + 1)];
+      w.du = f.kff;
+      w.du.noalias() += f.K * w.dx;
+      w1.dx = w.rb;
+      w1.dx.noalias() += s.A * w.dx;
+      w1.dx.noalias() += s.B * w.du;
+      w.dpi = f1.p;
+      w.dpi.noalias() += f1.P * w1.dx;
+    }
+  }
+
+  /// \brief Feedback gain K_k (nu x nx, k = 0..N-1) of the last factorisation: the Newton
+  /// step satisfies du_k = K_k dx_k + k_k, a local affine policy around the solution.
+  const GainMat& gain(Index k) const {
+    assert(k >= 0 && k < n_);
+    return f_[size_t(k)].K;
+  }
+  /// \brief Feed-forward k_k (nu) of the last Newton solve.
+  const Vec<Scalar, NU>& feedforward(Index k) const {
+    assert(k >= 0 && k < n_);
+    return f_[size_t(k)].kff;
+  }
+  /// \brief Value-function Hessian P_k (nx x nx, k = 1..N; k = 0 only with x0 free).
+  const StateMat& value_hessian(Index k) const {
+    assert(k >= 0 && k <= n_);
+    return f_[size_t(k)].P;
+  }
+  /// \brief True after a successful factorize().
+  bool valid() const noexcept { return valid_; }
+
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+
+ private:
+  template <typename CM, typename WV>
+  void add_general(const CM& c, const WV& wg, StateMat& P) {
+    if (c.rows() == 0) return;
+    gc_ = wg.asDiagonal() * c;
+    P.noalias() += c.transpose() * gc_;
+  }
+  template <typename L, typename A>
+  static bool pivots_ok(const L& l, const A& a) {
+    Scalar scale = std::numeric_limits<Scalar>::min();
+    for (Index i = 0; i < a.rows(); ++i) scale = std::max(scale, Scalar(std::abs(a(i, i))));
+    const Scalar floor = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * scale;
+    for (Index i = 0; i < a.rows(); ++i) {
+      const Scalar lii = l(i, i);
+      if (!(lii * lii > floor) || !std::isfinite(lii)) return false;
+    }
+    return true;
+  }
+  static StageArray<StageFactor, N> make(Index horizon, const StageFactor& proto) {
+    if constexpr (N == Dynamic) {
+      return StageArray<StageFactor, N>(size_t(horizon + 1), proto);
+    } else {
+      (void)horizon;
+      StageArray<StageFactor, N> a;
+      for (auto& s : a) s = proto;
+      return a;
+    }
+  }
+
+  StageArray<StageFactor, N> f_;
+  Eigen::LLT<StateMat, Eigen::Lower> llt0_;
+  Mat<Scalar, NG, NX> gc_;
+  Mat<Scalar, NG, NU> gd_;
+  Index n_;
+  bool valid_ = false;
+};
+
+/// \brief Riccati-structured primal–dual interior-point solver for `OcpQp`
+/// (Mehrotra predictor–corrector, one Riccati factorisation per iteration).
+///
+/// \code
+///   rtoc::OcpQp<double, 4, 1, 0, 50> qp;            // fill qp[k].A, B, Q, R, bounds, qp.x0
+///   rtoc::RiccatiIpm<double, 4, 1, 0, 50> solver;   // allocates (nothing for fixed sizes)
+///   const auto& info = solver.solve(qp);            // no heap, no throw
+///   if (info.status == rtoc::Status::Success) apply(solver.u(0));
+/// \endcode
+/// \tparam Scalar float or double
+/// \tparam NX, NU, NG, N state, input, general-row and horizon sizes (each fixed or Dynamic)
+template <typename Scalar, int NX, int NU, int NG = 0, int N = Dynamic>
+class RiccatiIpm : public OcpQpIpm<Scalar, NX, NU, NG, N, RiccatiBackend<Scalar, NX, NU, NG, N>> {
+  using Base = OcpQpIpm<Scalar, NX, NU, NG, N, RiccatiBackend<Scalar, NX, NU, NG, N>>;
+
+ public:
+  using Base::Base;
+  using GainMat = Mat<Scalar, NU, NX>;
+
+  /// \brief Riccati feedback gain K_k (nu x nx) of the last factorisation (see RiccatiBackend::gain).
+  const GainMat& gain(Index k) const { return this->backend_.gain(k); }
+  /// \brief Value-function Hessian P_k (nx x nx) of the last factorisation.
+  const SqMat<Scalar, NX>& value_hessian(Index k) const { return this->backend_.value_hessian(k); }
+};
+
+/// \brief One-off solve: builds a `RiccatiIpm` (allocating), solves `qp`, returns the solver,
+/// whose `info()` and accessors hold the result.
+template <typename Scalar, int NX, int NU, int NG, int N>
+RiccatiIpm<Scalar, NX, NU, NG, N> solve_ocp_qp(const OcpQp<Scalar, NX, NU, NG, N>& qp,
+                                               const OcpQpIpmSettings<Scalar>& settings = {}) {
+  RiccatiIpm<Scalar, NX, NU, NG, N> solver(settings, qp.horizon(), qp.nx(), qp.nu(), qp.ng());
+  solver.solve(qp);
+  return solver;
+}
+
+}  // namespace rtoc

@@ -1,0 +1,313 @@
+// Riccati OCP-QP interior point: references are an independent dense KKT solve,
+// manufactured KKT points, the dense-KKT IPM baseline, closed forms and perturbation tests.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+
+#include "rtoc/core/allocation_counter.hpp"
+#include "rtoc/qp/ocp_qp.hpp"
+#include "rtoc/qp/ocp_qp_dense.hpp"
+#include "rtoc/qp/riccati_ipm.hpp"
+
+namespace {
+
+using rtoc::Index;
+using rtoc::Status;
+using MatX = Eigen::MatrixXd;
+using VecX = Eigen::VectorXd;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int D = rtoc::Dynamic;
+
+using DynQp = rtoc::OcpQp<double, D, D, D, D>;
+using DynIpm = rtoc::RiccatiIpm<double, D, D, D, D>;
+using DynDense = rtoc::OcpQpDenseIpm<double, D, D, D, D>;
+
+/// Random stage data: A with spectral radius ~1, Q = M M' + 0.1 I, R = M M' + 0.1 I, small S
+/// keeping [Q S'; S R] positive definite, random gradients and offsets.
+template <class Qp>
+void fill_random(Qp& qp, std::mt19937& gen, bool time_varying = true) {
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const Index nx = qp.nx(), nu = qp.nu(), ng = qp.ng(), n = qp.horizon();
+  auto rnd = [&](Index r, Index c) {
+    MatX m(r, c);
+    for (Index j = 0; j < c; ++j)
+      for (Index i = 0; i < r; ++i) m(i, j) = nd(gen);
+    return m;
+  };
+  MatX a0 = rnd(nx, nx), b0 = rnd(nx, nu);
+  for (Index k = 0; k <= n; ++k) {
+    auto& s = qp[k];
+    MatX a = time_varying ? rnd(nx, nx) : a0;
+    const double rho = a.eigenvalues().cwiseAbs().maxCoeff();
+    s.A = a / rho;
+    s.B = time_varying ? rnd(nx, nu) : b0;
+    s.b = 0.1 * rnd(nx, 1);
+    MatX mq = rnd(nx, nx), mr = rnd(nu, nu);
+    s.Q = mq * mq.transpose() / double(nx) + 0.1 * MatX::Identity(nx, nx);
+    s.R = mr * mr.transpose() / double(nu) + 0.1 * MatX::Identity(nu, nu);
+    s.S = 0.01 * rnd(nu, nx);
+    s.q = rnd(nx, 1);
+    s.r = rnd(nu, 1);
+    s.C = rnd(ng, nx);
+    s.D = rnd(ng, nu);
+  }
+  qp.x0 = rnd(nx, 1);
+}
+
+/// Independent reference for a QP without inequalities: assemble the full KKT matrix of
+/// min 0.5 z'Hz + g'z s.t. E z = e (z = [x_0?, u_0, x_1, ..., x_N]) and solve it by LDLT
+/// with partial-pivoting LU as a cross-check of the factorisation.
+struct DenseReference {
+  MatX X, U, Pi;  // columns: stages
+};
+template <class Qp>
+DenseReference dense_equality_solve(const Qp& qp) {
+  const Index nx = qp.nx(), nu = qp.nu(), n = qp.horizon();
+  const bool fx = qp.x0_fixed;
+  auto xo = [&](Index k) { return (fx ? -nx : 0) + k * (nx + nu); };
+  auto uo = [&](Index k) { return xo(k) + nx; };
+  const Index nz = xo(n) + nx, ne = n * nx, dim = nz + ne;
+  MatX K = MatX::Zero(dim, dim);
+  VecX rhs = VecX::Zero(dim);
+  for (Index k = 0; k <= n; ++k) {
+    const auto& s = qp[k];
+    const bool hasx = !(k == 0 && fx);
+    if (hasx) {
+      K.block(xo(k), xo(k), nx, nx) = s.Q;
+      rhs.segment(xo(k), nx) = -s.q;
+    }
+    if (k == n) break;
+    K.block(uo(k), uo(k), nu, nu) = s.R;
+    rhs.segment(uo(k), nu) = -s.r;
+    if (hasx) {
+      K.block(uo(k), xo(k), nu, nx) = s.S;
+      K.block(xo(k), uo(k), nx, nu) = s.S.transpose();
+    } else {
+      rhs.segment(uo(k), nu) -= s.S * qp.x0;
+    }
+    // rows: A x_k + B u_k - x_{k+1} = -b_k
+    const Index eo = nz + k * nx;
+    if (hasx) {
+      K.block(eo, xo(k), nx, nx) = s.A;
+      K.block(xo(k), eo, nx, nx) = s.A.transpose();
+    }
+    K.block(eo, uo(k), nx, nu) = s.B;
+    K.block(uo(k), eo, nu, nx) = s.B.transpose();
+    K.block(eo, xo(k + 1), nx, nx) = -MatX::Identity(nx, nx);
+    K.block(xo(k + 1), eo, nx, nx) = -MatX::Identity(nx, nx);
+    rhs.segment(eo, nx) = -s.b;
+    if (!hasx) rhs.segment(eo, nx) -= s.A * qp.x0;
+  }
+  const VecX sol = K.ldlt().solve(rhs);
+  const VecX sol_lu = K.partialPivLu().solve(rhs);
+  EXPECT_LE((sol - sol_lu).lpNorm<Eigen::Infinity>(), 1e-9 * (1 + sol.lpNorm<Eigen::Infinity>()));
+  DenseReference r{MatX(nx, n + 1), MatX(nu, n), MatX(nx, n)};
+  for (Index k = 0; k <= n; ++k) {
+    r.X.col(k) = (k == 0 && fx) ? VecX(qp.x0) : VecX(sol.segment(xo(k), nx));
+    if (k < n) {
+      r.U.col(k) = sol.segment(uo(k), nu);
+      r.Pi.col(k) = sol.segment(nz + k * nx, nx);
+    }
+  }
+  return r;
+}
+
+template <class Solver>
+double max_diff_primal(const Solver& s, const DenseReference& r) {
+  double e = 0;
+  for (Index k = 0; k <= s.horizon(); ++k) {
+    e = std::max(e, (s.x(k) - r.X.col(k)).template lpNorm<Eigen::Infinity>());
+    if (k < s.horizon()) e = std::max(e, (s.u(k) - r.U.col(k)).template lpNorm<Eigen::Infinity>());
+  }
+  return e;
+}
+template <class Solver>
+double max_diff_dual(const Solver& s, const DenseReference& r) {
+  double e = 0;
+  for (Index k = 0; k < s.horizon(); ++k)
+    e = std::max(e, (s.pi(k) - r.Pi.col(k)).template lpNorm<Eigen::Infinity>());
+  return e;
+}
+
+template <class S1, class S2>
+double max_diff_solvers(const S1& a, const S2& b) {
+  double e = 0;
+  for (Index k = 0; k <= a.horizon(); ++k) {
+    e = std::max(e, (a.x(k) - b.x(k)).template lpNorm<Eigen::Infinity>());
+    e = std::max(e, (a.lam_lower(k) - b.lam_lower(k)).template lpNorm<Eigen::Infinity>());
+    e = std::max(e, (a.lam_upper(k) - b.lam_upper(k)).template lpNorm<Eigen::Infinity>());
+    if (k < a.horizon()) {
+      e = std::max(e, (a.u(k) - b.u(k)).template lpNorm<Eigen::Infinity>());
+      e = std::max(e, (a.pi(k) - b.pi(k)).template lpNorm<Eigen::Infinity>());
+    }
+  }
+  return e;
+}
+
+// ---------------------------------------------------------------------------------------
+// Problems without inequalities: one Riccati pass, equal to the direct KKT solve.
+
+TEST(RiccatiIpmEquality, MatchesDenseKktAtRandomSizes) {
+  std::mt19937 gen(1);
+  for (int trial = 0; trial < 12; ++trial) {
+    const Index nx = 1 + trial % 6, nu = 1 + trial % 3, n = 1 + 3 * trial;
+    DynQp qp(n, nx, nu, 0);
+    fill_random(qp, gen);
+    qp.x0_fixed = (trial % 2 == 0);
+    DynIpm solver({}, n, nx, nu, 0);
+    const auto& info = solver.solve(qp);
+    ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+    // One factorisation: a QP without inequalities is solved by one Newton step.
+    EXPECT_EQ(info.iterations, 1);
+    const DenseReference ref = dense_equality_solve(qp);
+    // 1e-10: both are backward-stable direct solves of a system with condition ~1e3
+    // (A scaled to spectral radius 1, Q, R >= 0.1 I), solution entries O(10).
+    EXPECT_LE(max_diff_primal(solver, ref), 1e-10) << "trial " << trial;
+    EXPECT_LE(max_diff_dual(solver, ref), 1e-10) << "trial " << trial;
+  }
+}
+
+TEST(RiccatiIpmEquality, GainsPredictTheResponseToAnInitialStatePerturbation) {
+  // Without inequalities the solution is affine in x0, u_0(x0 + d) - u_0(x0) = K_0 d exactly;
+  // differences of two independent solves check the exported gain.
+  std::mt19937 gen(2);
+  DynQp qp(15, 4, 2, 0);
+  fill_random(qp, gen);
+  DynIpm solver({}, 15, 4, 2, 0);
+  ASSERT_EQ(solver.solve(qp).status, Status::Success);
+  const VecX u0 = solver.u(0), u3 = solver.u(3), x3 = solver.x(3);
+  const MatX K0 = solver.gain(0), K3 = solver.gain(3);
+  const VecX d = VecX::LinSpaced(4, -0.3, 0.5);
+  qp.x0 += d;
+  ASSERT_EQ(solver.solve(qp).status, Status::Success);
+  // 1e-10: linear algebra round-off on O(1) quantities.
+  EXPECT_LE((solver.u(0) - u0 - K0 * d).lpNorm<Eigen::Infinity>(), 1e-10);
+  EXPECT_LE((solver.u(3) - u3 - K3 * (solver.x(3) - x3)).lpNorm<Eigen::Infinity>(), 1e-10);
+}
+
+// ---------------------------------------------------------------------------------------
+// Manufactured KKT points.
+
+/// Builds bounds and gradients so that a chosen (x*, u*, pi*, lam*) with a chosen active set
+/// is the KKT point: per stage at most one active row (an input bound, a general row, or a
+/// bound on the next state), which keeps the active constraints linearly independent with
+/// the dynamics (LICQ) and the multipliers unique.
+struct Manufactured {
+  MatX X, U, Pi;
+  std::vector<VecX> lam_l, lam_u;
+};
+template <class Qp>
+Manufactured manufacture(Qp& qp, std::mt19937& gen) {
+  std::uniform_real_distribution<double> ud(0.0, 1.0);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const Index nx = qp.nx(), nu = qp.nu(), ng = qp.ng(), n = qp.horizon(), nc = nx + nu + ng;
+  Manufactured m{MatX(nx, n + 1), MatX(nu, n), MatX(nx, n), {}, {}};
+  m.X.col(0) = qp.x0;
+  for (Index k = 0; k < n; ++k) {
+    for (Index i = 0; i < nu; ++i) m.U(i, k) = nd(gen);
+    m.X.col(k + 1) = qp[k].A * m.X.col(k) + qp[k].B * m.U.col(k) + qp[k].b;
+    for (Index i = 0; i < nx; ++i) m.Pi(i, k) = nd(gen);
+  }
+  m.lam_l.assign(size_t(n + 1), VecX::Zero(nc));
+  m.lam_u.assign(size_t(n + 1), VecX::Zero(nc));
+  for (Index k = 0; k <= n; ++k) {
+    auto& s = qp[k];
+    VecX v(nc);
+    v.head(nx) = m.X.col(k);
+    v.segment(nx, nu) = (k < n) ? VecX(m.U.col(k)) : VecX::Zero(nu);
+    v.tail(ng) = s.C * m.X.col(k) + ((k < n) ? VecX(s.D * m.U.col(k)) : VecX::Zero(ng));
+    // Inactive bounds with a margin in [0.5, 1.5] on every side.
+    VecX lb(nc), ub(nc);
+    for (Index i = 0; i < nc; ++i) {
+      lb(i) = v(i) - 0.5 - ud(gen);
+      ub(i) = v(i) + 0.5 + ud(gen);
+    }
+    s.lbx = lb.head(nx);
+    s.ubx = ub.head(nx);
+    s.lbu = lb.segment(nx, nu);
+    s.ubu = ub.segment(nx, nu);
+    s.lg = lb.tail(ng);
+    s.ug = ub.tail(ng);
+  }
+  // Active sets: stage k picks one of {none, u row, g row, x_{k+1} row}.
+  for (Index k = 0; k < n; ++k) {
+    const int kind = int(ud(gen) * 4);
+    Index stage = k, row = -1;
+    if (kind == 1) row = nx + Index(ud(gen) * double(nu));
+    if (kind == 2 && ng > 0) row = nx + nu + Index(ud(gen) * double(ng));
+    if (kind == 3) { stage = k + 1; row = Index(ud(gen) * double(nx)); }
+    if (row < 0) continue;
+    auto& s = qp[stage];
+    const bool lower = ud(gen) < 0.5;
+    const double lam = 0.5 + ud(gen);
+    VecX v(nc);
+    v.head(nx) = m.X.col(stage);
+    if (stage < n) {
+      v.segment(nx, nu) = m.U.col(stage);
+      v.tail(ng) = s.C * m.X.col(stage) + s.D * m.U.col(stage);
+    } else {
+      v.segment(nx, nu).setZero();
+      v.tail(ng) = s.C * m.X.col(stage);
+    }
+    auto set_bound = [&](Index i, double val, bool lo) {
+      if (i < nx) (lo ? s.lbx : s.ubx)(i) = val;
+      else if (i < nx + nu) (lo ? s.lbu : s.ubu)(i - nx) = val;
+      else (lo ? s.lg : s.ug)(i - nx - nu) = val;
+    };
+    set_bound(row, v(row), lower);
+    (lower ? m.lam_l : m.lam_u)[size_t(stage)](row) = lam;
+  }
+  // Gradients from stationarity.
+  for (Index k = 0; k <= n; ++k) {
+    auto& s = qp[k];
+    const VecX net = m.lam_l[size_t(k)] - m.lam_u[size_t(k)];
+    VecX gx = -(s.Q * m.X.col(k)) + net.head(nx) + s.C.transpose() * net.tail(ng);
+    if (k > 0) gx += m.Pi.col(k - 1);
+    if (k < n) {
+      gx -= s.S.transpose() * m.U.col(k) + s.A.transpose() * m.Pi.col(k);
+      s.r = -(s.R * m.U.col(k) + s.S * m.X.col(k) + s.B.transpose() * m.Pi.col(k)) +
+            net.segment(nx, nu) + s.D.transpose() * net.tail(ng);
+    }
+    s.q = gx;
+  }
+  return m;
+}
+
+TEST(RiccatiIpmManufactured, RecoversPrimalDualSolutionAtRandomSizes) {
+  std::mt19937 gen(3);
+  rtoc::OcpQpIpmSettings<double> st;
+  st.tol_stationarity = st.tol_equality = st.tol_inequality = st.tol_complementarity = 1e-12;
+  for (int trial = 0; trial < 16; ++trial) {
+    const Index nx = 1 + trial % 7, nu = 1 + trial % 4, ng = trial % 3, n = 2 + 2 * trial;
+    DynQp qp(n, nx, nu, ng);
+    fill_random(qp, gen);
+    const Manufactured m = manufacture(qp, gen);
+    DynIpm solver(st, n, nx, nu, ng);
+    const auto& info = solver.solve(qp);
+    ASSERT_EQ(info.status, Status::Success) << "trial " << trial << " " << rtoc::to_string(info.status);
+    double ep = 0, ed = 0;
+    for (Index k = 0; k <= n; ++k) {
+      ep = std::max(ep, (solver.x(k) - m.X.col(k)).lpNorm<Eigen::Infinity>());
+      ed = std::max(ed, (solver.lam_lower(k) - m.lam_l[size_t(k)]).lpNorm<Eigen::Infinity>());
+      ed = std::max(ed, (solver.lam_upper(k) - m.lam_u[size_t(k)]).lpNorm<Eigen::Infinity>());
+      if (k < n) {
+        ep = std::max(ep, (solver.u(k) - m.U.col(k)).lpNorm<Eigen::Infinity>());
+        ed = std::max(ed, (solver.pi(k) - m.Pi.col(k)).lpNorm<Eigen::Infinity>());
+      }
+    }
+    // 1e-7: the IPM stops at mu <= 1e-12; with strict complementarity (lam* >= 0.5, margins
+    // >= 0.5) and LICQ the iterate is within O(mu / margin) of the KKT point, amplified by
+    // the conditioning of the KKT matrix (~1e3).
+    EXPECT_LE(ep, 1e-7) << "trial " << trial << " iterations " << info.iterations;
+    EXPECT_LE(ed, 1e-7) << "trial " << trial << " iterations " << info.iterations;
+    EXPECT_LE(info.iterations, 25) << "trial " << trial;
+    if (std::getenv("RTOC_QP_VERBOSE")) std::printf("trial %d n %ld nx %ld nu %ld ng %ld it %d ep %.2e ed %.2e\n", trial, long(n), long(nx), long(nu), long(ng), info.iterations, ep, ed);
+  }
+}
+
+}  // namespace
