@@ -73,6 +73,13 @@ class IntegratorBase {
         ti_(ndx_, nx_),
         tmp_(ndx_, nx_) {
     assert(dt > Scalar(0) && "integrator: dt must be positive");
+    // Zero the workspace so that copying an integrator never reads indeterminate values.
+    xn_.setZero();
+    fx_.setZero();
+    fu_.setZero();
+    t_.setZero();
+    ti_.setZero();
+    tmp_.setZero();
   }
 
   Scalar dt() const noexcept { return dt_; }
@@ -154,7 +161,19 @@ class Rk4 : public detail::IntegratorBase<Model> {
         a_(this->nx_, this->nx_),
         b_(this->nx_, this->nu_),
         dkx_{StateJacobian(this->nx_, this->nx_), StateJacobian(this->nx_, this->nx_)},
-        dku_{InputJacobian(this->nx_, this->nu_), InputJacobian(this->nx_, this->nu_)} {}
+        dku_{InputJacobian(this->nx_, this->nu_), InputJacobian(this->nx_, this->nu_)} {
+    xs_.setZero();
+    k1_.setZero();
+    k2_.setZero();
+    k3_.setZero();
+    k4_.setZero();
+    a_.setZero();
+    b_.setZero();
+    for (int i = 0; i < 2; ++i) {
+      dkx_[i].setZero();
+      dku_[i].setZero();
+    }
+  }
 
   /// \brief `x_next = F(x, u)`.
   /// \param[in]  x      state (nx), finite, on the manifold
@@ -255,7 +274,7 @@ class Euler : public detail::IntegratorBase<Model> {
   using typename Base::TangentInputJacobian;
   using typename Base::TangentJacobian;
 
-  Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) {}
+  Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) { k_.setZero(); }
 
   /// \brief `x_next = x + dt f(x, u)`; Success or NumericalFailure.
   Status step(const State& x, const Input& u, State& x_next) {
