@@ -1,0 +1,627 @@
+#pragma once
+/// \file
+/// \brief `rtoc::DenseQp`: small dense strictly convex QP, Goldfarb–Idnani dual active set.
+///
+/// Problem (H symmetric positive definite):
+/// ```
+///   minimise   0.5 z' H z + g' z
+///   subject to lb <= C z <= ub        (nc general rows, either side may be +-inf)
+///              zlb <= z <= zub         (box; +-inf disables a side)
+/// ```
+/// A row with `lb_i == ub_i` (or `zlb_j == zub_j`) is an equality constraint.
+///
+/// Method: the dual active-set method of D. Goldfarb and A. Idnani, "A numerically
+/// stable dual method for solving strictly convex quadratic programs",
+/// Math. Programming 27 (1983) 1–33, with the factorisation updates of their
+/// Section 4 (the scheme also used by quadprog). Every two-sided row is split into
+/// the two one-sided constraints `n' z >= b` with `(n, b) = (c, lb)` or `(-c, -ub)`;
+/// at most one side of a row is active at a time.
+///
+/// Math-to-code map (q = number of active constraints, N = their normals):
+/// ```
+///   H = L L'                    chol_ (once per Hessian, set_hessian)
+///   J0 = L^{-T}                 j0_   so that H^{-1} = J0 J0'
+///   J' N = [R; 0],  J = J0 Q    j_, r_ (Givens updates, add_active / drop_active)
+///   d = J' n_p                  d_
+///   z = J2 d2  (primal step)    z_    J2 = last n-q columns of J
+///   r = R^{-1} d1 (dual step)   rdir_
+///   t1 = min_{j ineq, r_j>0} u_j / r_j     partial step (drops a constraint)
+///   t2 = -s_p / (z' n_p),  z' n_p = |d2|^2 full step (adds constraint p)
+///   z = 0 and no r_j > 0   ->   Status::Infeasible (GI 1983, Step 2(a))
+/// ```
+/// Linear dependence: a constraint whose normal lies (to `dependency_tolerance`,
+/// relative) in the span of the active normals has `|d2| <= tol |d|`; it is never
+/// added to the factorisation, only dual (partial) steps are taken for it, exactly
+/// as in GI's Step 2(b). Duplicated or parallel rows therefore do not break the
+/// factorisation, and contradictory ones are reported as Infeasible.
+///
+/// Warm start (default on, `DenseQpSettings::warm_start`): the active set of the
+/// last successful solve is factorised directly (no steps), the equality-constrained
+/// minimiser `x = x0 + J1 R u`, `u = (R'R)^{-1}(b - N' x0)`, `x0 = -H^{-1} g`, is
+/// formed, and if all its inequality multipliers are >= 0 it is a valid GI start
+/// (the optimum over the warm constraints taken as inequalities); otherwise the
+/// solver starts cold. Either way the result is the exact GI optimum; a warm start
+/// only saves iterations.
+///
+/// Memory: everything is allocated in the constructor; `set_hessian()` and
+/// `solve()` never allocate (also for `Dynamic` sizes). Not thread-safe.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <limits>
+
+#include "rtoc/core/checks.hpp"
+#include "rtoc/core/linalg.hpp"
+#include "rtoc/core/status.hpp"
+#include "rtoc/core/types.hpp"
+
+namespace rtoc {
+
+/// \brief Settings of `DenseQp` (plain aggregate; defaults suit double and float).
+template <typename Scalar>
+struct DenseQpSettings {
+  /// Cap on active-set changes (adds + drops) per solve, >= 1. GI needs at most
+  /// a few per active constraint; the cap bounds the worst-case work.
+  int max_iterations = 500;
+  /// Relative feasibility tolerance (> 0, < 1): constraint `n'z >= b` counts as
+  /// violated when `n'z - b < -tol * max(1, |b|, |n|_2 |z|_inf)`.
+  Scalar primal_tolerance = Scalar(1e3) * std::numeric_limits<Scalar>::epsilon();
+  /// Relative linear-dependence tolerance (> 0, < 1): a normal with
+  /// `|J2' n| <= tol |J' n|` is treated as dependent on the active normals.
+  Scalar dependency_tolerance = Scalar(1e4) * std::numeric_limits<Scalar>::epsilon();
+  /// Reuse the active set of the last successful solve (see file comment).
+  bool warm_start = true;
+
+  /// \brief Success, or InvalidInput when a field is out of its range.
+  Status validate() const noexcept {
+    if (max_iterations < 1) return Status::InvalidInput;
+    if (!(primal_tolerance > Scalar(0) && primal_tolerance < Scalar(1))) return Status::InvalidInput;
+    if (!(dependency_tolerance > Scalar(0) && dependency_tolerance < Scalar(1)))
+      return Status::InvalidInput;
+    return Status::Success;
+  }
+};
+
+/// \brief Result summary of `DenseQp::solve` (KKT residuals in infinity norms).
+template <typename Scalar>
+struct DenseQpInfo {
+  Status status = Status::InvalidInput;  ///< outcome of the last solve
+  int iterations = 0;                    ///< active-set changes (adds + drops), warm part excluded
+  Index active_constraints = 0;          ///< size of the optimal active set (equalities included)
+  bool warm_started = false;             ///< true when the warm active set was accepted
+  Scalar objective = Scalar(0);          ///< 0.5 z'Hz + g'z at the solution
+  Scalar stationarity = Scalar(0);       ///< |H z + g + C' y + w|_inf
+  Scalar primal_residual = Scalar(0);    ///< max constraint violation (0 when feasible)
+  Scalar dual_residual = Scalar(0);      ///< max sign violation of the multipliers
+  Scalar complementarity = Scalar(0);    ///< max |multiplier * slack of its side|
+};
+
+/// \brief Fixed-size dense strictly convex QP solver (Goldfarb–Idnani, see file comment).
+///
+/// Multiplier convention (as OSQP): `H z + g + C' y + w = 0`, with `y_i < 0` when
+/// the lower side of row i is active, `y_i > 0` for the upper side, 0 when inactive
+/// (an equality row may carry either sign); `w` likewise for the box.
+///
+/// \tparam Scalar float or double
+/// \tparam NV     number of variables, fixed (>= 1) or Dynamic
+/// \tparam NC     number of general constraint rows, fixed (>= 0) or Dynamic
+template <typename Scalar, int NV, int NC>
+class DenseQp {
+  static_assert(NV == Dynamic || NV >= 1, "DenseQp: NV must be >= 1 or Dynamic");
+  static_assert(NC == Dynamic || NC >= 0, "DenseQp: NC must be >= 0 or Dynamic");
+
+ public:
+  using Settings = DenseQpSettings<Scalar>;
+  using Info = DenseQpInfo<Scalar>;
+  using Hessian = SqMat<Scalar, NV>;         ///< nv x nv
+  using VarVec = Vec<Scalar, NV>;            ///< nv
+  using ConVec = Vec<Scalar, NC>;            ///< nc
+  using ConMat = Mat<Scalar, NC, NV>;        ///< nc x nv
+  using IndexVec = Eigen::Matrix<int, NV, 1>;
+  using FlagVec = Eigen::Matrix<int, size_add(NC, NV), 1>;
+
+  /// \brief Allocate all workspace.
+  /// \param[in] settings solver settings (checked in every solve)
+  /// \param[in] nv       number of variables (must equal NV when fixed)
+  /// \param[in] nc       number of general rows (must equal NC when fixed)
+  explicit DenseQp(const Settings& settings = {}, Index nv = (NV == Dynamic ? 0 : NV),
+                   Index nc = (NC == Dynamic ? 0 : NC))
+      : settings_(settings),
+        n_(nv),
+        m_(nc),
+        chol_(nv),
+        h_(nv, nv),
+        j0_(nv, nv),
+        j_(nv, nv),
+        r_(nv, nv),
+        x_(nv),
+        x0_(nv),
+        d_(nv),
+        z_(nv),
+        rdir_(nv),
+        u_(nv),
+        tmp_(nv),
+        sol_(nv),
+        w_(nv),
+        y_(nc),
+        cx_(nc),
+        row_norm_(nc),
+        act_idx_(nv),
+        act_side_(nv),
+        warm_idx_(nv),
+        warm_side_(nv),
+        flag_(nc + nv) {
+    assert((NV == Dynamic || nv == NV) && "DenseQp: nv does not match NV");
+    assert((NC == Dynamic || nc == NC) && "DenseQp: nc does not match NC");
+    assert(nv >= 1 && nc >= 0 && "DenseQp: bad sizes");
+    h_.setZero();
+    j0_.setZero();
+    j_.setZero();
+    r_.setZero();
+    x_.setZero();
+    x0_.setZero();
+    d_.setZero();
+    z_.setZero();
+    rdir_.setZero();
+    u_.setZero();
+    tmp_.setZero();
+    sol_.setZero();
+    w_.setZero();
+    y_.setZero();
+    cx_.setZero();
+    row_norm_.setZero();
+    act_idx_.setZero();
+    act_side_.setZero();
+    warm_idx_.setZero();
+    warm_side_.setZero();
+    flag_.setZero();
+  }
+
+  /// \brief Factorise the Hessian `H = L L'` and form `J0 = L^{-T}` (O(nv^3)).
+  ///
+  /// Call once when H is constant over many solves (the CBF filter), then use the
+  /// `solve` overload without H.
+  /// \param[in] h symmetric positive-definite Hessian (nv x nv)
+  /// \return Success; InvalidInput (NaN/Inf, asymmetric); NotPositiveDefinite
+  Status set_hessian(const Hessian& h) {
+    hessian_status_ = Status::InvalidInput;
+    if (!all_finite(h) || !is_symmetric(h)) return hessian_status_;
+    const Status s = chol_.compute(h);
+    if (s != Status::Success) return hessian_status_ = s;
+    h_ = h;
+    // J0 = L^{-T}: solve L' J0 = I column by column (upper-triangular back substitution).
+    j0_.setIdentity();
+    const auto l = chol_.matrix_l();
+    l.transpose().solveInPlace(j0_);
+    warm_q_ = 0;  // a new Hessian invalidates nothing in theory, but keep it simple
+    return hessian_status_ = Status::Success;
+  }
+
+  /// \brief Set the Hessian and solve (see the other overload).
+  /// \return as `set_hessian` when H is rejected, else as `solve(g, ...)`
+  const Info& solve(const Hessian& h, const VarVec& g, const ConMat& c, const ConVec& lb,
+                    const ConVec& ub, const VarVec& zlb, const VarVec& zub) {
+    const Status hs = set_hessian(h);
+    if (hs != Status::Success) return fail(hs, 0);
+    return solve(g, c, lb, ub, zlb, zub);
+  }
+
+  /// \brief Solve with the Hessian of the last successful `set_hessian`.
+  /// \param[in] g   linear cost (nv)
+  /// \param[in] c   constraint matrix (nc x nv)
+  /// \param[in] lb  row lower bounds (nc), -inf allowed
+  /// \param[in] ub  row upper bounds (nc), +inf allowed, lb <= ub
+  /// \param[in] zlb variable lower bounds (nv), -inf allowed
+  /// \param[in] zub variable upper bounds (nv), +inf allowed, zlb <= zub
+  /// \return info with status Success; Infeasible (constraints inconsistent, GI
+  ///         Step 2(a)); MaxIterations; InvalidInput (NaN/Inf data, lb > ub,
+  ///         lb = +inf or ub = -inf, bad settings, no Hessian set);
+  ///         NotPositiveDefinite (last set_hessian failed). On any status but
+  ///         Success the previous solution and multipliers are kept.
+  const Info& solve(const VarVec& g, const ConMat& c, const ConVec& lb, const ConVec& ub,
+                    const VarVec& zlb, const VarVec& zub) {
+    assert(g.size() == n_ && c.rows() == m_ && c.cols() == n_ && lb.size() == m_ &&
+           ub.size() == m_ && zlb.size() == n_ && zub.size() == n_ && "DenseQp::solve: size mismatch");
+    if (settings_.validate() != Status::Success) return fail(Status::InvalidInput, 0);
+    if (hessian_status_ != Status::Success) return fail(hessian_status_, 0);
+    if (!all_finite(g) || !all_finite(c) || !bounds_valid(lb, ub) || !bounds_valid(zlb, zub))
+      return fail(Status::InvalidInput, 0);
+
+    constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+    for (Index i = 0; i < m_; ++i) {
+      row_norm_(i) = c.row(i).norm();
+      // A zero row is the constant 0: feasible iff lb <= 0 <= ub.
+      if (!(row_norm_(i) > Scalar(0)) && (lb(i) > Scalar(0) || ub(i) < Scalar(0)))
+        return fail(Status::Infeasible, 0);
+    }
+
+    // Unconstrained minimiser x0 = -J0 J0' g.
+    tmp_.noalias() = j0_.transpose() * g;
+    x0_.noalias() = -j0_ * tmp_;
+
+    bool warm = false;
+    Status st = Status::Success;
+    if (settings_.warm_start && warm_q_ > 0) {
+      st = start(c, lb, ub, zlb, zub, true);
+      warm = (st == Status::Success);
+    }
+    if (!warm) {
+      st = start(c, lb, ub, zlb, zub, false);
+      if (st != Status::Success) return fail(st, 0);
+    }
+
+    int iter = 0;
+    const Scalar ptol = settings_.primal_tolerance;
+    const Scalar dtol2 = settings_.dependency_tolerance * settings_.dependency_tolerance;
+    for (;;) {
+      // ---- Step 1: choose the most violated constraint (scaled by |n|). ----
+      cx_.noalias() = c * x_;
+      const Scalar xinf = x_.size() ? x_.cwiseAbs().maxCoeff() : Scalar(0);
+      Index p = -1;
+      int side_p = 0;
+      Scalar worst(0);
+      for (Index i = 0; i < m_; ++i) {
+        if (flag_(i) != 0 || !(row_norm_(i) > Scalar(0))) continue;
+        const Scalar scale = std::max(Scalar(1), row_norm_(i) * xinf);
+        if (lb(i) > -inf) {
+          const Scalar s = cx_(i) - lb(i);
+          if (s < -ptol * std::max(scale, std::abs(lb(i))) && -s / row_norm_(i) > worst) {
+            worst = -s / row_norm_(i);
+            p = i;
+            side_p = 1;
+          }
+        }
+        if (ub(i) < inf) {
+          const Scalar s = ub(i) - cx_(i);
+          if (s < -ptol * std::max(scale, std::abs(ub(i))) && -s / row_norm_(i) > worst) {
+            worst = -s / row_norm_(i);
+            p = i;
+            side_p = -1;
+          }
+        }
+      }
+      const Scalar bscale = std::max(Scalar(1), xinf);
+      for (Index j = 0; j < n_; ++j) {
+        if (flag_(m_ + j) != 0) continue;
+        if (zlb(j) > -inf) {
+          const Scalar s = x_(j) - zlb(j);
+          if (s < -ptol * std::max(bscale, std::abs(zlb(j))) && -s > worst) {
+            worst = -s;
+            p = m_ + j;
+            side_p = 1;
+          }
+        }
+        if (zub(j) < inf) {
+          const Scalar s = zub(j) - x_(j);
+          if (s < -ptol * std::max(bscale, std::abs(zub(j))) && -s > worst) {
+            worst = -s;
+            p = m_ + j;
+            side_p = -1;
+          }
+        }
+      }
+      if (p < 0) break;  // primal feasible and dual feasible: optimal
+
+      // ---- Step 2: move towards satisfying constraint p. ----
+      Scalar u_plus(0);
+      const Scalar bp = bound_of(p, side_p, lb, ub, zlb, zub);
+      for (;;) {
+        if (iter >= settings_.max_iterations) return fail(Status::MaxIterations, iter);
+        ++iter;
+        compute_d(c, p, side_p);
+        const Index q = q_;
+        const Scalar d1n2 = d_.head(q).squaredNorm();
+        const Scalar d2n2 = d_.tail(n_ - q).squaredNorm();
+        const bool dependent = !(d2n2 > dtol2 * (d1n2 + d2n2));
+        if (!dependent) z_.noalias() = j_.rightCols(n_ - q) * d_.tail(n_ - q);
+        if (q > 0) {
+          rdir_.head(q) = d_.head(q);
+          r_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().solveInPlace(rdir_.head(q));
+        }
+        // Partial (dual) step length t1 and the constraint it would drop.
+        Scalar t1 = inf;
+        Index l = -1;
+        for (Index k = 0; k < q; ++k) {
+          if (act_side_(k) == 0) continue;  // equalities have free multipliers
+          if (rdir_(k) > Scalar(0)) {
+            const Scalar ratio = u_(k) / rdir_(k);
+            if (ratio < t1) {
+              t1 = ratio;
+              l = k;
+            }
+          }
+        }
+        // Full (primal) step length t2.
+        Scalar t2 = inf;
+        if (!dependent) {
+          const Scalar sp = side_p * normal_dot(c, p, x_) - bp;
+          t2 = -sp / d2n2;
+          if (!(t2 >= Scalar(0))) t2 = Scalar(0);  // already satisfied after partial steps
+        }
+        if (t1 == inf && t2 == inf) return fail(Status::Infeasible, iter);
+        if (t2 == inf) {  // dual step only
+          if (q > 0) u_.head(q).noalias() -= t1 * rdir_.head(q);
+          u_plus += t1;
+          drop_active(l);
+          continue;
+        }
+        const Scalar t = std::min(t1, t2);
+        x_.noalias() += t * z_;
+        if (q > 0) u_.head(q).noalias() -= t * rdir_.head(q);
+        u_plus += t;
+        if (t2 <= t1) {
+          add_active(p, side_p, u_plus);
+          break;
+        }
+        drop_active(l);
+      }
+      if (!all_finite(x_)) return fail(Status::NumericalFailure, iter);
+    }
+
+    // ---- Optimal: store solution, multipliers and KKT residuals. ----
+    sol_ = x_;
+    y_.setZero();
+    w_.setZero();
+    for (Index k = 0; k < q_; ++k) {
+      const Index i = act_idx_(k);
+      const Scalar sgn = act_side_(k) == -1 ? Scalar(-1) : Scalar(1);
+      if (i < m_)
+        y_(i) = -sgn * u_(k);
+      else
+        w_(i - m_) = -sgn * u_(k);
+    }
+    warm_q_ = q_;
+    warm_idx_.head(q_) = act_idx_.head(q_);
+    warm_side_.head(q_) = act_side_.head(q_);
+    kkt(g, c, lb, ub, zlb, zub);
+    info_.status = Status::Success;
+    info_.iterations = iter;
+    info_.active_constraints = q_;
+    info_.warm_started = warm;
+    return info_;
+  }
+
+  /// \brief Solution z of the last successful solve (nv).
+  const VarVec& solution() const noexcept { return sol_; }
+  /// \brief Row multipliers y (nc) of the last successful solve (sign convention above).
+  const ConVec& multipliers() const noexcept { return y_; }
+  /// \brief Box multipliers w (nv) of the last successful solve.
+  const VarVec& box_multipliers() const noexcept { return w_; }
+  /// \brief Info of the last solve.
+  const Info& info() const noexcept { return info_; }
+  /// \brief Forget the warm active set (next solve starts cold).
+  void clear_warm_start() noexcept { warm_q_ = 0; }
+  /// \brief Size of the stored warm active set.
+  Index warm_start_size() const noexcept { return warm_q_; }
+  /// \brief Settings (changes are checked by the next solve).
+  Settings& settings() noexcept { return settings_; }
+  const Settings& settings() const noexcept { return settings_; }
+  Index num_variables() const noexcept { return n_; }
+  Index num_constraints() const noexcept { return m_; }
+
+ private:
+  template <typename V>
+  static bool bounds_valid(const V& lo, const V& hi) noexcept {
+    constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+    for (Index i = 0; i < lo.size(); ++i) {
+      if (!(lo(i) <= hi(i))) return false;  // also NaN
+      if (lo(i) == inf || hi(i) == -inf) return false;
+    }
+    return true;
+  }
+
+  const Info& fail(Status s, int iter) {
+    info_.status = s;
+    info_.iterations = iter;
+    info_.warm_started = false;
+    return info_;
+  }
+
+  /// Bound b of the one-sided constraint n'z >= b (side +1: lower, -1: upper, 0: equality).
+  Scalar bound_of(Index p, int side, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
+                  const VarVec& zub) const {
+    if (p < m_) return side == -1 ? -ub(p) : lb(p);
+    return side == -1 ? -zub(p - m_) : zlb(p - m_);
+  }
+
+  /// c_p' x (unsigned row p; box rows are unit vectors).
+  template <typename V>
+  Scalar normal_dot(const ConMat& c, Index p, const V& x) const {
+    if constexpr (NC != 0) {
+      if (p < m_) return Scalar(c.row(p).dot(x));
+    }
+    return Scalar(x(p - m_));
+  }
+
+  /// d = J' n_p with n_p = sign * row p.
+  void compute_d(const ConMat& c, Index p, int side) {
+    const Scalar sgn = side == -1 ? Scalar(-1) : Scalar(1);
+    if constexpr (NC != 0) {
+      if (p < m_) {
+        d_.noalias() = sgn * (j_.transpose() * c.row(p).transpose());
+        return;
+      }
+    }
+    d_ = sgn * j_.row(p - m_).transpose();
+  }
+
+  /// Append constraint p (d_ = J' n_p must be current) to the factorisation:
+  /// Givens rotations zero d(q+1..n-1) and are applied to the columns of J.
+  void add_active(Index p, int side, Scalar mult) {
+    const Index q = q_;
+    for (Index j = n_ - 1; j > q; --j) {
+      const Scalar a = d_(j - 1), b = d_(j);
+      if (b == Scalar(0)) continue;
+      const Scalar h = std::hypot(a, b);
+      const Scalar cs = a / h, sn = b / h;
+      d_(j - 1) = h;
+      d_(j) = Scalar(0);
+      for (Index k = 0; k < n_; ++k) {
+        const Scalar t1 = j_(k, j - 1), t2 = j_(k, j);
+        j_(k, j - 1) = cs * t1 + sn * t2;
+        j_(k, j) = -sn * t1 + cs * t2;
+      }
+    }
+    r_.col(q).head(q + 1) = d_.head(q + 1);
+    act_idx_(q) = int(p);
+    act_side_(q) = side;
+    u_(q) = mult;
+    flag_(p) = side == 0 ? 2 : side;
+    ++q_;
+  }
+
+  /// Remove active entry l: shift R's columns left, restore triangularity with
+  /// Givens rotations on rows (l..q-2), applied to the matching columns of J.
+  void drop_active(Index l) {
+    assert(l >= 0 && l < q_);
+    flag_(act_idx_(l)) = 0;
+    const Index q = q_;
+    for (Index k = l; k < q - 1; ++k) {
+      r_.col(k).head(k + 2) = r_.col(k + 1).head(k + 2);
+      act_idx_(k) = act_idx_(k + 1);
+      act_side_(k) = act_side_(k + 1);
+      u_(k) = u_(k + 1);
+    }
+    for (Index k = l; k < q - 1; ++k) {
+      const Scalar a = r_(k, k), b = r_(k + 1, k);
+      if (b == Scalar(0)) continue;
+      const Scalar h = std::hypot(a, b);
+      const Scalar cs = a / h, sn = b / h;
+      r_(k, k) = h;
+      r_(k + 1, k) = Scalar(0);
+      for (Index col = k + 1; col < q - 1; ++col) {
+        const Scalar t1 = r_(k, col), t2 = r_(k + 1, col);
+        r_(k, col) = cs * t1 + sn * t2;
+        r_(k + 1, col) = -sn * t1 + cs * t2;
+      }
+      for (Index row = 0; row < n_; ++row) {
+        const Scalar t1 = j_(row, k), t2 = j_(row, k + 1);
+        j_(row, k) = cs * t1 + sn * t2;
+        j_(row, k + 1) = -sn * t1 + cs * t2;
+      }
+    }
+    r_.col(q - 1).head(q).setZero();
+    --q_;
+  }
+
+  /// Try to factorise constraint (p, side) without a step; false if dependent.
+  bool try_add_no_step(const ConMat& c, Index p, int side) {
+    compute_d(c, p, side);
+    const Scalar d1n2 = d_.head(q_).squaredNorm();
+    const Scalar d2n2 = d_.tail(n_ - q_).squaredNorm();
+    const Scalar tol = settings_.dependency_tolerance;
+    if (!(d2n2 > tol * tol * (d1n2 + d2n2))) return false;
+    add_active(p, side, Scalar(0));
+    return true;
+  }
+
+  /// Initial active set: equalities, plus (warm) the last optimal active set;
+  /// x and u from the equality-constrained minimiser. Returns Success, or
+  /// Infeasible (warm: rejected, caller restarts cold).
+  Status start(const ConMat& c, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
+               const VarVec& zub, bool with_warm) {
+    j_ = j0_;
+    q_ = 0;
+    flag_.setZero();
+    for (Index i = 0; i < m_; ++i)
+      if (lb(i) == ub(i) && row_norm_(i) > Scalar(0)) try_add_no_step(c, i, 0);
+    for (Index j = 0; j < n_; ++j)
+      if (zlb(j) == zub(j)) try_add_no_step(c, m_ + j, 0);
+    const Index q_eq = q_;
+    if (with_warm) {
+      for (Index k = 0; k < warm_q_; ++k) {
+        const Index p = warm_idx_(k);
+        const int side = warm_side_(k);
+        if (side == 0 || flag_(p) != 0 || q_ >= n_) continue;
+        const Scalar b = bound_of(p, side, lb, ub, zlb, zub);
+        if (!std::isfinite(b)) continue;
+        try_add_no_step(c, p, side);
+      }
+      if (q_ == q_eq) return Status::Infeasible;  // nothing to warm start from
+    }
+    x_ = x0_;
+    const Index q = q_;
+    if (q > 0) {
+      // u = (R'R)^{-1} (b - N' x0), x = x0 + J1 R u.
+      for (Index k = 0; k < q; ++k) {
+        const Index p = act_idx_(k);
+        const int side = act_side_(k);
+        const Scalar sgn = side == -1 ? Scalar(-1) : Scalar(1);
+        u_(k) = bound_of(p, side, lb, ub, zlb, zub) - sgn * normal_dot(c, p, x0_);
+      }
+      auto rq = r_.topLeftCorner(q, q);
+      rq.template triangularView<Eigen::Upper>().transpose().solveInPlace(u_.head(q));
+      tmp_.head(q) = u_.head(q);  // = R u
+      rq.template triangularView<Eigen::Upper>().solveInPlace(u_.head(q));
+      x_.noalias() += j_.leftCols(q) * tmp_.head(q);
+      if (with_warm) {
+        for (Index k = q_eq; k < q; ++k)
+          if (u_(k) < Scalar(0)) return Status::Infeasible;
+      }
+    }
+    return Status::Success;
+  }
+
+  void kkt(const VarVec& g, const ConMat& c, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
+           const VarVec& zub) {
+    constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+    tmp_.noalias() = h_ * sol_;
+    info_.objective = Scalar(0.5) * sol_.dot(tmp_) + g.dot(sol_);
+    tmp_ += g;
+    tmp_.noalias() += c.transpose() * y_;
+    tmp_ += w_;
+    info_.stationarity = n_ ? tmp_.cwiseAbs().maxCoeff() : Scalar(0);
+    cx_.noalias() = c * sol_;
+    Scalar pr(0), dr(0), cr(0);
+    auto side_check = [&](Scalar v, Scalar lo, Scalar hi, Scalar mult) {
+      if (lo > -inf) pr = std::max(pr, lo - v);
+      if (hi < inf) pr = std::max(pr, v - hi);
+      if (lo == hi) return;
+      // mult < 0: lower active; mult > 0: upper active.
+      if (mult < Scalar(0)) {
+        if (lo == -inf) dr = std::max(dr, -mult);
+        else cr = std::max(cr, std::abs(mult * (v - lo)));
+      } else if (mult > Scalar(0)) {
+        if (hi == inf) dr = std::max(dr, mult);
+        else cr = std::max(cr, std::abs(mult * (hi - v)));
+      }
+    };
+    for (Index i = 0; i < m_; ++i) side_check(cx_(i), lb(i), ub(i), y_(i));
+    for (Index j = 0; j < n_; ++j) side_check(sol_(j), zlb(j), zub(j), w_(j));
+    info_.primal_residual = pr;
+    info_.dual_residual = dr;
+    info_.complementarity = cr;
+  }
+
+  Settings settings_;
+  Index n_, m_;
+  Cholesky<Scalar, NV> chol_;
+  Status hessian_status_ = Status::InvalidInput;
+  Hessian h_, j0_, j_, r_;
+  VarVec x_, x0_, d_, z_, rdir_, u_, tmp_, sol_, w_;
+  ConVec y_, cx_, row_norm_;
+  IndexVec act_idx_, act_side_, warm_idx_, warm_side_;
+  FlagVec flag_;
+  Index q_ = 0, warm_q_ = 0;
+  Info info_;
+};
+
+/// \brief One-off solve of the dense QP (allocates a solver; see `DenseQp`).
+/// \param[out] z solution (nv), written only on Success
+/// \return the solve's status
+template <typename Scalar, int NV, int NC>
+Status solve_dense_qp(const SqMat<Scalar, NV>& h, const Vec<Scalar, NV>& g,
+                      const Mat<Scalar, NC, NV>& c, const Vec<Scalar, NC>& lb,
+                      const Vec<Scalar, NC>& ub, const Vec<Scalar, NV>& zlb,
+                      const Vec<Scalar, NV>& zub, Vec<Scalar, NV>& z,
+                      const DenseQpSettings<Scalar>& settings = {}) {
+  DenseQp<Scalar, NV, NC> qp(settings, g.size(), c.rows());
+  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  if (info.status == Status::Success) z = qp.solution();
+  return info.status;
+}
+
+}  // namespace rtoc

@@ -1,0 +1,576 @@
+// DenseQp (Goldfarb–Idnani dual active set): exhaustive active-set enumeration,
+// closed form for one variable, degenerate / dependent / infeasible cases,
+// warm start, bad input, fixed vs Dynamic, float vs double, zero allocation.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "rtoc/core/allocation_counter.hpp"
+#include "rtoc/qp/dense_qp.hpp"
+
+namespace {
+
+using rtoc::Status;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+using Mx = Eigen::MatrixXd;
+using Vx = Eigen::VectorXd;
+
+/// A random problem with Dynamic storage (the reference works on these).
+struct Problem {
+  Mx H, C;
+  Vx g, lb, ub, zlb, zub;
+};
+
+/// Random strictly convex QP, feasible by construction around a point zf.
+/// Each general row is two-sided, one-sided or an equality; at most `max_cons`
+/// finite one-sided constraints in total (rows + box) so that enumeration is cheap.
+Problem random_problem(std::mt19937& rng, int nv, int nc, int max_box) {
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  std::uniform_int_distribution<int> kind(0, 9);
+  Problem p;
+  Mx a = Mx::NullaryExpr(nv, nv, [&] { return U(rng); });
+  p.H = a * a.transpose() + 0.5 * Mx::Identity(nv, nv);
+  p.g = Vx::NullaryExpr(nv, [&] { return 3.0 * U(rng); });
+  p.C = Mx::NullaryExpr(nc, nv, [&] { return U(rng); });
+  const Vx zf = Vx::NullaryExpr(nv, [&] { return 0.5 * U(rng); });
+  const Vx czf = p.C * zf;
+  p.lb.resize(nc);
+  p.ub.resize(nc);
+  for (int i = 0; i < nc; ++i) {
+    const int k = kind(rng);
+    const double lo = czf(i) - 0.5 * (U(rng) + 1.0), hi = czf(i) + 0.5 * (U(rng) + 1.0);
+    if (k == 0) {
+      p.lb(i) = p.ub(i) = czf(i);  // equality
+    } else if (k <= 3) {
+      p.lb(i) = lo;
+      p.ub(i) = kInf;
+    } else if (k <= 6) {
+      p.lb(i) = -kInf;
+      p.ub(i) = hi;
+    } else {
+      p.lb(i) = lo;
+      p.ub(i) = hi;
+    }
+  }
+  p.zlb = Vx::Constant(nv, -kInf);
+  p.zub = Vx::Constant(nv, kInf);
+  for (int j = 0; j < std::min(nv, max_box); ++j) {
+    p.zlb(j) = zf(j) - 0.4 * (U(rng) + 1.1);
+    p.zub(j) = zf(j) + 0.4 * (U(rng) + 1.1);
+  }
+  return p;
+}
+
+/// One-sided constraint list n'z >= b (eq: n'z = b) of a problem.
+struct OneSided {
+  Vx n;
+  double b;
+  int row;   // which two-sided row (general or box) it comes from
+  bool eq;
+};
+
+std::vector<OneSided> one_sided(const Problem& p) {
+  std::vector<OneSided> out;
+  const int nv = int(p.g.size());
+  auto add_row = [&](const Vx& c, double lo, double hi, int row) {
+    if (lo == hi) {
+      out.push_back({c, lo, row, true});
+      return;
+    }
+    if (lo > -kInf) out.push_back({c, lo, row, false});
+    if (hi < kInf) out.push_back({-c, -hi, row, false});
+  };
+  for (int i = 0; i < p.C.rows(); ++i) add_row(p.C.row(i).transpose(), p.lb(i), p.ub(i), i);
+  for (int j = 0; j < nv; ++j) add_row(Vx::Unit(nv, j), p.zlb(j), p.zub(j), int(p.C.rows()) + j);
+  return out;
+}
+
+/// Exhaustive reference: every subset W of one-sided constraints with at most one
+/// side per row, |W| <= nv and independent normals; solve the KKT system of the
+/// equality-constrained QP on W and accept it when it satisfies every constraint
+/// (equalities included) and the inequality multipliers are >= 0 (KKT conditions,
+/// sufficient for a convex QP; an equality left out of W has multiplier 0). Strict convexity makes the optimum unique, so
+/// every accepted point must be the same; returns false when none exists.
+bool enumerate(const Problem& p, Vx& z_ref, double& f_ref) {
+  const auto cons = one_sided(p);
+  const int nv = int(p.g.size()), m = int(cons.size());
+  bool found = false;
+  std::vector<int> w;
+  const long total = 1L << m;
+  for (long mask = 0; mask < total; ++mask) {
+    w.clear();
+    bool ok = true;
+    for (int k = 0; k < m && ok; ++k) {
+      const bool in = (mask >> k) & 1;
+      if (in) {
+        for (int o : w)
+          if (cons[o].row == cons[k].row) ok = false;
+        w.push_back(k);
+      }
+    }
+    if (!ok || int(w.size()) > nv) continue;
+    const int q = int(w.size());
+    Mx K = Mx::Zero(nv + q, nv + q);
+    Vx rhs(nv + q);
+    K.topLeftCorner(nv, nv) = p.H;
+    rhs.head(nv) = -p.g;
+    for (int k = 0; k < q; ++k) {
+      K.block(0, nv + k, nv, 1) = -cons[w[k]].n;
+      K.block(nv + k, 0, 1, nv) = cons[w[k]].n.transpose();
+      rhs(nv + k) = cons[w[k]].b;
+    }
+    Eigen::FullPivLU<Mx> lu(K);
+    if (lu.rank() < nv + q) continue;  // dependent normals: a subset covers this point
+    const Vx sol = lu.solve(K.rows() ? rhs : rhs);
+    const Vx z = sol.head(nv);
+    bool kkt = true;
+    for (int k = 0; k < q; ++k)
+      if (!cons[w[k]].eq && sol(nv + k) < -1e-9) kkt = false;
+    for (const auto& c : cons) {
+      const double s = c.n.dot(z) - c.b;
+      if (s < -1e-9 || (c.eq && std::abs(s) > 1e-9)) kkt = false;
+    }
+    if (!kkt) continue;
+    if (found) {
+      EXPECT_LT((z - z_ref).norm(), 1e-7) << "enumeration found two different KKT points";
+    } else {
+      z_ref = z;
+      f_ref = 0.5 * z.dot(p.H * z) + p.g.dot(z);
+      found = true;
+    }
+  }
+  return found;
+}
+
+using DynQp = rtoc::DenseQp<double, rtoc::Dynamic, rtoc::Dynamic>;
+
+TEST(DenseQpSettings, DefaultsValidate) {
+  EXPECT_EQ(rtoc::DenseQpSettings<double>{}.validate(), Status::Success);
+  EXPECT_EQ(rtoc::DenseQpSettings<float>{}.validate(), Status::Success);
+  rtoc::DenseQpSettings<double> s;
+  s.max_iterations = 0;
+  EXPECT_EQ(s.validate(), Status::InvalidInput);
+  s = {};
+  s.primal_tolerance = -1;
+  EXPECT_EQ(s.validate(), Status::InvalidInput);
+  s = {};
+  s.dependency_tolerance = kNaN;
+  EXPECT_EQ(s.validate(), Status::InvalidInput);
+}
+
+// Random problems vs exhaustive enumeration (NV <= 6, NC <= 8). Tolerance 1e-8:
+// H = AA' + 0.5 I has condition number <= ~30 for these sizes and data are O(1),
+// so both the GI iterate and the LU-solved KKT point are accurate to ~1e-13; 1e-8
+// leaves room for the 1e-9 acceptance slack of the enumeration.
+TEST(DenseQp, MatchesExhaustiveEnumerationOnRandomProblems) {
+  std::mt19937 rng(12345);
+  int solved = 0, total_iters = 0;
+  for (int trial = 0; trial < 160; ++trial) {
+    const int nv = 1 + trial % 6;
+    const int nc = (trial / 6) % 9;
+    const int max_box = std::max(0, 9 - nc - 1);
+    Problem p = random_problem(rng, nv, nc, std::min(max_box, nv));
+    if (one_sided(p).size() > 13) continue;  // keep the enumeration cheap
+    Vx z_ref;
+    double f_ref = 0;
+    const bool feasible = enumerate(p, z_ref, f_ref);
+    DynQp qp({}, nv, nc);
+    const auto& info = qp.solve(p.H, p.g, p.C, p.lb, p.ub, p.zlb, p.zub);
+    ASSERT_TRUE(feasible) << "construction guarantees feasibility; trial " << trial << " nv " << nv << " nc " << nc << " gi " << rtoc::to_string(info.status) << " z " << qp.solution().transpose() << " lb " << p.lb.transpose() << " ub " << p.ub.transpose() << " cz " << (p.C*qp.solution()).transpose() << " zlb " << p.zlb.transpose() << " zub " << p.zub.transpose();
+    ASSERT_EQ(info.status, Status::Success) << "trial " << trial << ": " << rtoc::to_string(info.status);
+    EXPECT_LT((qp.solution() - z_ref).lpNorm<Eigen::Infinity>(), 1e-8) << "trial " << trial;
+    EXPECT_NEAR(info.objective, f_ref, 1e-8 * (1 + std::abs(f_ref)));
+    // KKT residuals reported by the solver must be at round-off level.
+    EXPECT_LT(info.stationarity, 1e-10);
+    EXPECT_LT(info.primal_residual, 1e-10);
+    EXPECT_LT(info.dual_residual, 1e-12);
+    EXPECT_LT(info.complementarity, 1e-10);
+    // Independent stationarity check from the returned multipliers.
+    const Vx res = p.H * qp.solution() + p.g + p.C.transpose() * qp.multipliers() + qp.box_multipliers();
+    EXPECT_LT(res.lpNorm<Eigen::Infinity>(), 1e-10);
+    ++solved;
+    total_iters += info.iterations;
+  }
+  EXPECT_GE(solved, 120);
+  RecordProperty("total_iterations", total_iters);
+}
+
+// NV = 1: the feasible set is an interval [lo, hi] (intersection of all rows and the
+// box), so z* = clamp(-g/h, lo, hi) exactly; empty interval -> Infeasible. 1e-12
+// relative: a handful of flops on O(1) data.
+TEST(DenseQp, ClosedFormForOneVariable) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-2.0, 2.0);
+  rtoc::DenseQp<double, 1, 3> qp;
+  int infeasible = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    Eigen::Matrix<double, 1, 1> h, g, zlb, zub;
+    h(0) = 0.1 + std::abs(U(rng));
+    g(0) = 3 * U(rng);
+    Eigen::Matrix<double, 3, 1> c, lb, ub;
+    double lo = -kInf, hi = kInf;
+    for (int i = 0; i < 3; ++i) {
+      c(i) = U(rng);
+      if (trial % 17 == 0 && i == 2) c(i) = 0;  // zero row with bounds around 0
+      double a = U(rng), b = U(rng);
+      if (a > b) std::swap(a, b);
+      lb(i) = (trial + i) % 5 == 0 ? -kInf : a;
+      ub(i) = (trial + i) % 7 == 0 ? kInf : b;
+      if (c(i) == 0) {
+        lb(i) = -1;
+        ub(i) = 1;
+        continue;
+      }
+      double l = lb(i) / c(i), u = ub(i) / c(i);
+      if (c(i) < 0) std::swap(l, u);
+      lo = std::max(lo, l);
+      hi = std::min(hi, u);
+    }
+    zlb(0) = trial % 3 == 0 ? -kInf : -3 + U(rng) * 0.1;
+    zub(0) = trial % 4 == 0 ? kInf : 3 + U(rng) * 0.1;
+    lo = std::max(lo, zlb(0));
+    hi = std::min(hi, zub(0));
+    const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+    if (lo > hi + 1e-12) {
+      EXPECT_EQ(info.status, Status::Infeasible) << "trial " << trial;
+      ++infeasible;
+      continue;
+    }
+    if (lo > hi - 1e-12) continue;  // numerically a point: either answer is acceptable
+    ASSERT_EQ(info.status, Status::Success) << "trial " << trial;
+    const double ref = std::clamp(-g(0) / h(0), lo, hi);
+    EXPECT_NEAR(qp.solution()(0), ref, 1e-12 * (1 + std::abs(ref))) << "trial " << trial;
+  }
+  EXPECT_GT(infeasible, 10);  // the generator does produce empty intervals
+}
+
+// A degenerate vertex: unconstrained minimum (2,2), rows z1 <= 1 (three copies),
+// z2 <= 1, z1 + z2 <= 2, 2 z1 + 2 z2 <= 4 (parallel, same plane) all pass through
+// (1,1), which is the optimum (projection of (2,2) onto the quadrant {z <= 1}).
+// Exact answer (1,1); 1e-13 = a few ulps of the O(1) data.
+TEST(DenseQp, DegenerateDuplicatedAndParallelRows) {
+  rtoc::DenseQp<double, 2, 6> qp;
+  Eigen::Matrix2d h = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d g(-2, -2);
+  Eigen::Matrix<double, 6, 2> c;
+  c << 1, 0, 1, 0, 1, 0, 0, 1, 1, 1, 2, 2;
+  Eigen::Matrix<double, 6, 1> lb = Eigen::Matrix<double, 6, 1>::Constant(-kInf), ub;
+  ub << 1, 1, 1, 1, 2, 4;
+  const Eigen::Vector2d zlb(-kInf, -kInf), zub(kInf, kInf);
+  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(info.status, Status::Success);
+  EXPECT_NEAR(qp.solution()(0), 1.0, 1e-13);
+  EXPECT_NEAR(qp.solution()(1), 1.0, 1e-13);
+  EXPECT_LE(info.active_constraints, 2);  // never more than nv independent normals
+  EXPECT_LT(info.stationarity, 1e-13);
+  EXPECT_LT(info.dual_residual, 1e-15);
+  // Parallel rows with different offsets: z1 <= 3, z1 <= 1.5, z1 <= 0.5 -> 0.5.
+  c << 1, 0, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0;
+  ub << 3, 1.5, 0.5, 1, 1, 1;
+  const auto& info2 = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(info2.status, Status::Success);
+  EXPECT_NEAR(qp.solution()(0), 0.5, 1e-13);
+  EXPECT_NEAR(qp.solution()(1), 2.0, 1e-13);
+  // A row duplicating a box bound, and an equality duplicated: z1 = 0.25 twice,
+  // z1 <= 0.25 as a row and as a box bound.
+  c << 1, 0, 1, 0, 1, 0, 0, 0, 0, 0, 0, 0;
+  lb << 0.25, 0.25, -kInf, -kInf, -kInf, -kInf;
+  ub << 0.25, 0.25, 0.25, 1, 1, 1;
+  const Eigen::Vector2d zub2(0.25, kInf);
+  const auto& info3 = qp.solve(h, g, c, lb, ub, zlb, zub2);
+  ASSERT_EQ(info3.status, Status::Success);
+  EXPECT_NEAR(qp.solution()(0), 0.25, 1e-13);
+  EXPECT_NEAR(qp.solution()(1), 2.0, 1e-13);
+}
+
+// Equality rows: compare with the closed-form KKT solution of the EQP
+// [H -A'; A 0][z; l] = [-g; b] (FullPivLU; residual level 1e-12 for O(1) data).
+TEST(DenseQp, EqualityConstrainedMatchesKktSolve) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> U(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int nv = 4, ne = 1 + trial % 3;
+    Mx a = Mx::NullaryExpr(nv, nv, [&] { return U(rng); });
+    Mx h = a * a.transpose() + Mx::Identity(nv, nv);
+    Vx g = Vx::NullaryExpr(nv, [&] { return U(rng); });
+    Mx c = Mx::NullaryExpr(ne, nv, [&] { return U(rng); });
+    Vx b = Vx::NullaryExpr(ne, [&] { return U(rng); });
+    Mx k = Mx::Zero(nv + ne, nv + ne);
+    k.topLeftCorner(nv, nv) = h;
+    k.topRightCorner(nv, ne) = -c.transpose();
+    k.bottomLeftCorner(ne, nv) = c;
+    Vx rhs(nv + ne);
+    rhs << -g, b;
+    const Vx ref = k.fullPivLu().solve(rhs);
+    DynQp qp({}, nv, ne);
+    const auto& info = qp.solve(h, g, c, b, b, Vx::Constant(nv, -kInf), Vx::Constant(nv, kInf));
+    ASSERT_EQ(info.status, Status::Success);
+    EXPECT_LT((qp.solution() - ref.head(nv)).norm(), 1e-12);
+    EXPECT_LT((qp.multipliers() + ref.tail(ne)).norm(), 1e-11);  // y = -lambda
+  }
+}
+
+TEST(DenseQp, DetectsInfeasibleRows) {
+  rtoc::DenseQp<double, 2, 3> qp;
+  const Eigen::Matrix2d h = Eigen::Matrix2d::Identity();
+  const Eigen::Vector2d g(0.3, -0.1), zlb(-kInf, -kInf), zub(kInf, kInf);
+  Eigen::Matrix<double, 3, 2> c;
+  Eigen::Vector3d lb, ub;
+  // z1 >= 1, z2 >= 1, z1 + z2 <= 1: empty (sum >= 2 > 1).
+  c << 1, 0, 0, 1, 1, 1;
+  lb << 1, 1, -kInf;
+  ub << kInf, kInf, 1;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+  // Parallel contradictory rows: z1 >= 2 and 2 z1 <= 2.
+  c << 1, 0, 2, 0, 0, 0;
+  lb << 2, -kInf, -1;
+  ub << kInf, 2, 1;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+  // Contradictory equalities on the same normal: z1 + z2 = 1 and 2 z1 + 2 z2 = 3.
+  c << 1, 1, 2, 2, 0, 0;
+  lb << 1, 3, -1;
+  ub << 1, 3, 1;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+  // Consistent duplicated equality: z1 + z2 = 1 and 2 z1 + 2 z2 = 2 -> feasible,
+  // z = projection of -g onto the line: -g + t (1,1), t = (1 - sum(-g)) / 2.
+  lb << 1, 2, -1;
+  ub << 1, 2, 1;
+  const auto& ok = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(ok.status, Status::Success);
+  const double t = (1 - (-g.sum())) / 2;
+  EXPECT_NEAR(qp.solution()(0), -g(0) + t, 1e-13);
+  EXPECT_NEAR(qp.solution()(1), -g(1) + t, 1e-13);
+  // Zero row whose bounds exclude 0.
+  c << 0, 0, 0, 0, 0, 0;
+  lb << 0.1, -1, -1;
+  ub << 1, 1, 1;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+}
+
+TEST(DenseQp, DetectsRowBoxContradiction) {
+  rtoc::DenseQp<double, 2, 1> qp;
+  const Eigen::Matrix2d h = Eigen::Matrix2d::Identity();
+  const Eigen::Vector2d g(0, 0), zlb(-1, -1), zub(1, 1);
+  Eigen::Matrix<double, 1, 2> c(1, 1);
+  Eigen::Matrix<double, 1, 1> lb, ub;
+  lb << 2.5;  // z1 + z2 >= 2.5 but z1 + z2 <= 2 in the box
+  ub << kInf;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+  lb << 2.0;  // the vertex (1,1) is the only feasible point
+  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(info.status, Status::Success);
+  EXPECT_NEAR(qp.solution()(0), 1, 1e-13);
+  EXPECT_NEAR(qp.solution()(1), 1, 1e-13);
+}
+
+TEST(DenseQp, RejectsIndefiniteAndSingularHessian) {
+  rtoc::DenseQp<double, 2, 0> qp;
+  const Eigen::Vector2d g(1, 1), zlb(-1, -1), zub(1, 1);
+  const Eigen::Matrix<double, 0, 2> c;
+  const Eigen::Matrix<double, 0, 1> e;
+  Eigen::Matrix2d h;
+  h << 1, 2, 2, 1;  // eigenvalues 3, -1
+  EXPECT_EQ(qp.solve(h, g, c, e, e, zlb, zub).status, Status::NotPositiveDefinite);
+  h << 1, 1, 1, 1;  // singular PSD: not strictly convex
+  EXPECT_EQ(qp.solve(h, g, c, e, e, zlb, zub).status, Status::NotPositiveDefinite);
+  EXPECT_EQ(qp.set_hessian(h), Status::NotPositiveDefinite);
+  // Without a valid Hessian the H-less overload refuses too.
+  EXPECT_EQ(qp.solve(g, c, e, e, zlb, zub).status, Status::NotPositiveDefinite);
+}
+
+TEST(DenseQp, RejectsAsymmetricHessian) {
+  rtoc::DenseQp<double, 2, 0> qp;
+  Eigen::Matrix2d h;
+  h << 2, 0.5, 0, 2;
+  EXPECT_EQ(qp.set_hessian(h), Status::InvalidInput);
+}
+
+TEST(DenseQp, RejectsNoHessian) {
+  rtoc::DenseQp<double, 1, 0> qp;
+  const Eigen::Matrix<double, 1, 1> g(1.0), zlb(-1.0), zub(1.0);
+  EXPECT_EQ(qp.solve(g, {}, {}, {}, zlb, zub).status, Status::InvalidInput);
+}
+
+struct BadInputFixture : ::testing::Test {
+  rtoc::DenseQp<double, 2, 1> qp;
+  Eigen::Matrix2d h = Eigen::Matrix2d::Identity();
+  Eigen::Vector2d g{-3, 0.5}, zlb{-1, -1}, zub{1, 1};
+  Eigen::Matrix<double, 1, 2> c{1, 1};
+  Eigen::Matrix<double, 1, 1> lb{-0.5}, ub{0.5};
+  void SetUp() override {
+    ASSERT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Success);
+    good = qp.solution();
+  }
+  // On failure the previous solution must be bit-identical.
+  void expect_kept() const { EXPECT_EQ(qp.solution(), good); }
+  Eigen::Vector2d good;
+};
+
+TEST_F(BadInputFixture, NanInLinearCost) {
+  g(1) = kNaN;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, InfInConstraintMatrix) {
+  c(0) = kInf;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, NanInHessian) {
+  h(0, 0) = kNaN;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, RowBoundsCrossed) {
+  lb(0) = 1;
+  ub(0) = 0.5;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, BoxBoundsCrossed) {
+  zlb(1) = 2;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, NanBound) {
+  ub(0) = kNaN;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, LowerBoundPlusInfinity) {
+  zlb(0) = kInf;
+  zub(0) = kInf;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, InvalidSettings) {
+  qp.settings().max_iterations = 0;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::InvalidInput);
+  expect_kept();
+}
+TEST_F(BadInputFixture, InfeasibleKeepsSolution) {
+  lb(0) = 5;
+  ub(0) = 6;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::Infeasible);
+  expect_kept();
+}
+
+// The cap counts active-set changes; this problem needs two adds (z1 <= 1 and
+// z2 >= -1 from the unconstrained minimiser (3, -3)), so a cap of 1 must stop.
+TEST_F(BadInputFixture, IterationCap) {
+  qp.clear_warm_start();
+  g << -3, 3;
+  lb(0) = -kInf;
+  ub(0) = kInf;
+  qp.settings().max_iterations = 1;
+  EXPECT_EQ(qp.solve(h, g, c, lb, ub, zlb, zub).status, Status::MaxIterations);
+  expect_kept();
+  qp.settings().max_iterations = 2;
+  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(info.status, Status::Success);
+  EXPECT_EQ(info.iterations, 2);
+  EXPECT_EQ(qp.solution(), Eigen::Vector2d(1, -1));
+}
+
+// Warm start over a smoothly changing sequence: same optimum as a cold solver
+// (1e-12: both are the exact GI optimum of the same data) and fewer iterations.
+TEST(DenseQp, WarmStartMatchesColdAndSavesIterations) {
+  std::mt19937 rng(99);
+  std::uniform_real_distribution<double> U(-1, 1);
+  constexpr int NV = 4, NC = 8;
+  using Qp = rtoc::DenseQp<double, NV, NC>;
+  Eigen::Matrix4d a = Eigen::Matrix4d::NullaryExpr([&] { return U(rng); });
+  const Eigen::Matrix4d h = a * a.transpose() + Eigen::Matrix4d::Identity();
+  const Eigen::Matrix<double, NC, NV> c = Eigen::Matrix<double, NC, NV>::NullaryExpr([&] { return U(rng); });
+  const Eigen::Matrix<double, NC, 1> lb = Eigen::Matrix<double, NC, 1>::Constant(-1.0);
+  const Eigen::Matrix<double, NC, 1> ub = Eigen::Matrix<double, NC, 1>::Constant(1.0);
+  const Eigen::Vector4d zlb = Eigen::Vector4d::Constant(-0.8), zub = Eigen::Vector4d::Constant(0.8);
+  Qp warm, cold(rtoc::DenseQpSettings<double>{500, 1e3 * 2.2e-16, 1e4 * 2.2e-16, false});
+  ASSERT_EQ(warm.set_hessian(h), Status::Success);
+  ASSERT_EQ(cold.set_hessian(h), Status::Success);
+  int it_warm = 0, it_cold = 0, accepted = 0;
+  for (int k = 0; k < 300; ++k) {
+    const double t = 0.02 * k;
+    const Eigen::Vector4d g(4 * std::sin(t), 4 * std::cos(1.3 * t), 3 * std::sin(0.7 * t + 1), -2);
+    const auto& iw = warm.solve(g, c, lb, ub, zlb, zub);
+    const auto& ic = cold.solve(g, c, lb, ub, zlb, zub);
+    ASSERT_EQ(iw.status, Status::Success);
+    ASSERT_EQ(ic.status, Status::Success);
+    EXPECT_LT((warm.solution() - cold.solution()).lpNorm<Eigen::Infinity>(), 1e-12);
+    it_warm += iw.iterations;
+    it_cold += ic.iterations;
+    accepted += iw.warm_started;
+  }
+  EXPECT_LT(it_warm, it_cold / 2);
+  EXPECT_GT(accepted, 200);
+  RecordProperty("iterations_warm", it_warm);
+  RecordProperty("iterations_cold", it_cold);
+}
+
+// Same problems through fixed-size and Dynamic instantiations, and in float.
+// Fixed vs Dynamic: identical arithmetic up to vectorisation order -> 1e-12.
+// float: the data are O(1) and cond(H) <= ~30, so 1e-4 (~1e3 float epsilons).
+TEST(DenseQp, FixedDynamicAndFloatAgree) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 30; ++trial) {
+    Problem p = random_problem(rng, 3, 5, 3);
+    rtoc::DenseQp<double, 3, 5> fixed;
+    DynQp dyn({}, 3, 5);
+    rtoc::DenseQp<float, 3, 5> flt;
+    const Eigen::Matrix3d h = p.H;
+    const Eigen::Vector3d g = p.g, zlb = p.zlb, zub = p.zub;
+    const Eigen::Matrix<double, 5, 3> c = p.C;
+    const Eigen::Matrix<double, 5, 1> lb = p.lb, ub = p.ub;
+    ASSERT_EQ(fixed.solve(h, g, c, lb, ub, zlb, zub).status, Status::Success);
+    ASSERT_EQ(dyn.solve(p.H, p.g, p.C, p.lb, p.ub, p.zlb, p.zub).status, Status::Success);
+    EXPECT_LT((fixed.solution() - dyn.solution()).norm(), 1e-12);
+    const auto& fi = flt.solve(h.cast<float>(), g.cast<float>(), c.cast<float>(), lb.cast<float>(),
+                               ub.cast<float>(), zlb.cast<float>(), zub.cast<float>());
+    ASSERT_EQ(fi.status, Status::Success) << "trial " << trial;
+    EXPECT_LT((flt.solution().cast<double>() - fixed.solution()).norm(), 1e-4) << "trial " << trial;
+  }
+}
+
+TEST(DenseQp, SolveDoesNotAllocate) {
+  std::mt19937 rng(11);
+  Problem p = random_problem(rng, 6, 8, 0);
+  // Dynamic sizes: the workspace is allocated in the constructor only.
+  DynQp dyn({}, 6, 8);
+  ASSERT_EQ(dyn.solve(p.H, p.g, p.C, p.lb, p.ub, p.zlb, p.zub).status, Status::Success);
+  rtoc::DenseQp<double, 6, 8> fixed;
+  const Eigen::Matrix<double, 6, 6> h = p.H;
+  const Eigen::Matrix<double, 6, 1> g = p.g, zlb = p.zlb, zub = p.zub;
+  const Eigen::Matrix<double, 8, 6> c = p.C;
+  const Eigen::Matrix<double, 8, 1> lb = p.lb, ub = p.ub;
+  {
+    rtoc::testing::AllocationScope scope;
+    dyn.solve(p.H, p.g, p.C, p.lb, p.ub, p.zlb, p.zub);  // warm
+    dyn.clear_warm_start();
+    dyn.solve(p.g, p.C, p.lb, p.ub, p.zlb, p.zub);  // cold, Hessian kept
+    fixed.solve(h, g, c, lb, ub, zlb, zub);
+    fixed.solve(g, c, lb, ub, zlb, zub);
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(dyn.info().status, Status::Success);
+  EXPECT_LT((fixed.solution() - dyn.solution()).norm(), 1e-12);
+}
+
+TEST(DenseQp, FreeFunctionWrapper) {
+  const Eigen::Matrix2d h = Eigen::Vector2d(2, 4).asDiagonal();
+  const Eigen::Vector2d g(-2, -4), zlb(-kInf, -kInf), zub(0.5, kInf);
+  const Eigen::Matrix<double, 0, 2> c;
+  const Eigen::Matrix<double, 0, 1> e;
+  Eigen::Vector2d z(0, 0);
+  // Separable: z = clamp(-g ./ diag(h)) = (min(1, 0.5), 1).
+  ASSERT_EQ((rtoc::solve_dense_qp<double, 2, 0>(h, g, c, e, e, zlb, zub, z)), Status::Success);
+  EXPECT_NEAR(z(0), 0.5, 1e-15);
+  EXPECT_NEAR(z(1), 1.0, 1e-15);
+}
+
+}  // namespace
