@@ -37,6 +37,7 @@ rtoc_add_test_if_present(test_riccati_ipm qp/test_riccati_ipm.cpp)
 rtoc_add_test_if_present(test_dense_qp qp/test_dense_qp.cpp)
 rtoc_add_test_if_present(test_safety safety/test_safety.cpp)
 rtoc_add_test_if_present(test_ddp ddp/test_ddp.cpp)
+rtoc_add_test_if_present(test_rt rt/test_rt.cpp)
 
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 add_executable(test_no_exceptions core/test_no_exceptions.cpp)
