@@ -134,16 +134,20 @@ double max_diff_dual(const Solver& s, const DenseReference& r) {
   return e;
 }
 
+/// Max difference of the primal solutions (unique: the QPs are strictly convex); with
+/// `duals`, also of the multipliers (unique only under LICQ, which random bounds do not ensure).
 template <class S1, class S2>
-double max_diff_solvers(const S1& a, const S2& b) {
+double max_diff_solvers(const S1& a, const S2& b, bool duals = false) {
   double e = 0;
   for (Index k = 0; k <= a.horizon(); ++k) {
     e = std::max(e, (a.x(k) - b.x(k)).template lpNorm<Eigen::Infinity>());
-    e = std::max(e, (a.lam_lower(k) - b.lam_lower(k)).template lpNorm<Eigen::Infinity>());
-    e = std::max(e, (a.lam_upper(k) - b.lam_upper(k)).template lpNorm<Eigen::Infinity>());
+    if (duals) {
+      e = std::max(e, (a.lam_lower(k) - b.lam_lower(k)).template lpNorm<Eigen::Infinity>());
+      e = std::max(e, (a.lam_upper(k) - b.lam_upper(k)).template lpNorm<Eigen::Infinity>());
+    }
     if (k < a.horizon()) {
       e = std::max(e, (a.u(k) - b.u(k)).template lpNorm<Eigen::Infinity>());
-      e = std::max(e, (a.pi(k) - b.pi(k)).template lpNorm<Eigen::Infinity>());
+      if (duals) e = std::max(e, (a.pi(k) - b.pi(k)).template lpNorm<Eigen::Infinity>());
     }
   }
   return e;
@@ -308,6 +312,163 @@ TEST(RiccatiIpmManufactured, RecoversPrimalDualSolutionAtRandomSizes) {
     EXPECT_LE(info.iterations, 25) << "trial " << trial;
     if (std::getenv("RTOC_QP_VERBOSE")) std::printf("trial %d n %ld nx %ld nu %ld ng %ld it %d ep %.2e ed %.2e\n", trial, long(n), long(nx), long(nu), long(ng), info.iterations, ep, ed);
   }
+}
+
+
+/// Bounds around a random feasible trajectory (margins in [0.05, 0.5]); the unconstrained
+/// optimum of the random gradients violates many of them, so the active set is rich.
+template <class Qp>
+void add_feasible_bounds(Qp& qp, std::mt19937& gen, double soft_fraction = 0.0) {
+  std::uniform_real_distribution<double> ud(0.0, 1.0);
+  const Index nx = qp.nx(), nu = qp.nu(), ng = qp.ng(), n = qp.horizon();
+  VecX x = qp.x0, u(nu);
+  if (!qp.x0_fixed) x = VecX::Constant(nx, 0.2);
+  for (Index k = 0; k <= n; ++k) {
+    auto& s = qp[k];
+    for (Index i = 0; i < nu; ++i) u(i) = 2 * ud(gen) - 1;
+    if (k == n) u.setZero();
+    const VecX g = s.C * x + s.D * u;
+    for (Index i = 0; i < nx; ++i) {
+      s.lbx(i) = x(i) - 0.05 - 0.45 * ud(gen);
+      s.ubx(i) = ud(gen) < 0.2 ? kInf : x(i) + 0.05 + 0.45 * ud(gen);
+    }
+    for (Index i = 0; i < nu; ++i) {
+      s.lbu(i) = u(i) - 0.05 - 0.45 * ud(gen);
+      s.ubu(i) = u(i) + 0.05 + 0.45 * ud(gen);
+    }
+    for (Index i = 0; i < ng; ++i) {
+      s.lg(i) = ud(gen) < 0.2 ? -kInf : g(i) - 0.05 - 0.45 * ud(gen);
+      s.ug(i) = g(i) + 0.05 + 0.45 * ud(gen);
+    }
+    for (Index i = 0; i < nx + nu + ng; ++i)
+      if (ud(gen) < soft_fraction) {
+        s.zl(i) = 1 + ud(gen);
+        s.Zl(i) = ud(gen);
+        s.zu(i) = 1 + ud(gen);
+        s.Zu(i) = ud(gen);
+      }
+    if (k < n) x = s.A * x + s.B * u + s.b;
+  }
+}
+
+/// Tight tolerances for cross-solver comparisons. Complementarity is driven to 1e-13 because
+/// random bounds produce nearly degenerate rows (a multiplier or a margin ~1e-4), and the
+/// solution error behaves like mu / min(lam, t) on those rows.
+rtoc::OcpQpIpmSettings<double> tight() {
+  rtoc::OcpQpIpmSettings<double> st;
+  st.tol_stationarity = st.tol_equality = st.tol_inequality = 1e-11;
+  st.tol_complementarity = 1e-13;
+  return st;
+}
+
+TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
+  std::mt19937 gen(4);
+  for (int trial = 0; trial < 12; ++trial) {
+    const Index nx = 2 + trial % 5, nu = 1 + trial % 3, ng = trial % 3, n = 3 + trial;
+    DynQp qp(n, nx, nu, ng);
+    fill_random(qp, gen);
+    for (Index k = 0; k <= n; ++k) {  // larger gradients: more active constraints
+      qp[k].q *= 5;
+      qp[k].r *= 5;
+    }
+    qp.x0_fixed = (trial % 3 != 0);
+    add_feasible_bounds(qp, gen, trial % 2 ? 0.2 : 0.0);
+    DynIpm ric(tight(), n, nx, nu, ng);
+    DynDense dense(tight(), n, nx, nu, ng);
+    const auto& ir = ric.solve(qp);
+    const auto& id = dense.solve(qp);
+    ASSERT_EQ(ir.status, Status::Success) << "trial " << trial << " it " << ir.iterations << " dense " << rtoc::to_string(id.status) << " mu " << ir.res_complementarity << " " << ir.res_stationarity << " " << ir.res_inequality;
+    ASSERT_EQ(id.status, Status::Success) << "trial " << trial;
+    // Same iterations in exact arithmetic; the Newton solvers differ by round-off only, which
+    // can shift the endgame (mu ~ 1e-13, W ~ 1e12) by up to two iterations.
+    EXPECT_NEAR(ir.iterations, id.iterations, 2) << "trial " << trial;
+    // 1e-8: both stop at residuals <= 1e-11 (relative); the solution of a strictly convex QP is
+    // Lipschitz in the residuals with a constant ~ the KKT condition number (~1e3 here).
+    EXPECT_LE(max_diff_solvers(ric, dense), 1e-8) << "trial " << trial;
+    EXPECT_NEAR(ir.objective, id.objective, 1e-8 * (1 + std::abs(id.objective)));
+    // Bounds hold at the solution up to the inequality tolerance (soft sides: up to their slack).
+    for (Index k = 0; k < n; ++k) {
+      EXPECT_TRUE(((ric.u(k) - qp[k].lbu + ric.slack_lower(k).segment(nx, nu)).array() >= -1e-9).all());
+      EXPECT_TRUE(((qp[k].ubu - ric.u(k) + ric.slack_upper(k).segment(nx, nu)).array() >= -1e-9).all());
+    }
+    if (std::getenv("RTOC_QP_VERBOSE"))
+      std::printf("trial %d it %d/%d diff %.2e m %ld mu %.1e %.1e st %.1e %.1e\n", trial, ir.iterations, id.iterations,
+                  max_diff_solvers(ric, dense), long(ir.inequality_count), ir.res_complementarity, id.res_complementarity, ir.res_stationarity, id.res_stationarity);
+  }
+}
+
+TEST(RiccatiIpmConstrained, TimeVaryingDataMatchesDenseBaseline) {
+  // Stage data differ per stage (fill_random draws A_k, B_k, Q_k, ... independently); the
+  // recursion must read stage k's data at stage k. A time-invariant solve of the same
+  // problem gives a different answer, so mixing stages up cannot pass.
+  std::mt19937 gen(5);
+  DynQp qp(12, 3, 2, 1);
+  fill_random(qp, gen, true);
+  add_feasible_bounds(qp, gen);
+  DynIpm ric(tight(), 12, 3, 2, 1);
+  DynDense dense(tight(), 12, 3, 2, 1);
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  ASSERT_EQ(dense.solve(qp).status, Status::Success);
+  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  DynQp tiq = qp;
+  for (Index k = 1; k <= 12; ++k) tiq[k].A = qp[0].A;
+  DynIpm ti(tight(), 12, 3, 2, 1);
+  if (ti.solve(tiq).status == Status::Success) {
+    EXPECT_GT(max_diff_solvers(ric, ti), 1e-3);
+  }
+}
+
+TEST(RiccatiIpmConstrained, TerminalBoxIsReachedAndMatchesDense) {
+  // Double integrator (h = 0.1) steered from (1, 0) into the terminal box |x_N| <= 0.01,
+  // with |u| <= 2 and a cost that alone would not get there in N = 20 steps.
+  const Index n = 20;
+  rtoc::OcpQp<double, 2, 1, 0, 20> qp;
+  for (Index k = 0; k <= n; ++k) {
+    auto& s = qp[k];
+    s.A << 1, 0.1, 0, 1;
+    s.B << 0.005, 0.1;
+    s.Q = 1e-3 * Eigen::Matrix2d::Identity();
+    s.R(0, 0) = 1.0;
+    s.lbu(0) = -2;
+    s.ubu(0) = 2;
+  }
+  qp[n].lbx.setConstant(-0.01);
+  qp[n].ubx.setConstant(0.01);
+  qp.x0 << 1, 0;
+  rtoc::RiccatiIpm<double, 2, 1, 0, 20> ric(tight());
+  rtoc::OcpQpDenseIpm<double, 2, 1, 0, 20> dense(tight());
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  ASSERT_EQ(dense.solve(qp).status, Status::Success);
+  // Terminal constraint active (the cost pulls towards 0 only weakly): one side holds with a
+  // positive multiplier; 1e-9 is the inequality tolerance scaled by the bound magnitude.
+  EXPECT_LE(ric.x(n).cwiseAbs().maxCoeff(), 0.01 + 1e-9);
+  EXPECT_GT((ric.lam_lower(n) + ric.lam_upper(n)).head(2).maxCoeff(), 1e-3);
+  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  // Without the terminal box the weak cost leaves x_N far outside it.
+  qp[n].lbx.setConstant(-kInf);
+  qp[n].ubx.setConstant(kInf);
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  EXPECT_GT(ric.x(n).cwiseAbs().maxCoeff(), 0.05);
+}
+
+TEST(RiccatiIpmConstrained, FreeInitialStateWithItsOwnBounds) {
+  // x_0 free, pulled towards (3, 3) by q_0, but boxed in [-1, 1]^2: the optimum sits on the
+  // box; compare with the dense baseline and check the stage-0 multipliers are positive.
+  std::mt19937 gen(6);
+  DynQp qp(8, 2, 1, 0);
+  fill_random(qp, gen);
+  qp.x0_fixed = false;
+  qp[0].Q = Eigen::Matrix2d::Identity();
+  qp[0].q << -3, -3;
+  qp[0].lbx.setConstant(-1);
+  qp[0].ubx.setConstant(1);
+  DynIpm ric(tight(), 8, 2, 1, 0);
+  DynDense dense(tight(), 8, 2, 1, 0);
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  ASSERT_EQ(dense.solve(qp).status, Status::Success);
+  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  EXPECT_LE(ric.x(0).maxCoeff(), 1 + 1e-9);
+  EXPECT_GT(ric.lam_upper(0).head(2).maxCoeff(), 1e-3);
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ class DenseKktBackend {
       } else {
         hxx = s.Q;
         hxx.diagonal() += w.wx;
-        if (qp.ng() > 0) {
+        if constexpr (NG != 0) {
           gc_ = w.wg.asDiagonal() * s.C;
           hxx.noalias() += s.C.transpose() * gc_;
         }
@@ -66,7 +66,7 @@ class DenseKktBackend {
       huu.diagonal().array() += reg;
       auto hux = kkt_.block(uo, xo, nu_, nx_);
       if (!(k == 0 && x0_fixed)) hux = s.S;
-      if (qp.ng() > 0) {
+      if constexpr (NG != 0) {
         gd_ = w.wg.asDiagonal() * s.D;
         huu.noalias() += s.D.transpose() * gd_;
         if (!(k == 0 && x0_fixed)) hux.noalias() += gd_.transpose() * s.C;
@@ -83,12 +83,11 @@ class DenseKktBackend {
     }
     ldlt_.compute(kkt_);
     if (ldlt_.info() != Eigen::Success) return Status::NotPositiveDefinite;
+    // Pivots only need to be finite and non-zero: the KKT matrix is indefinite by nature,
+    // and near convergence its rows are scaled by barrier terms over many decades.
     const auto d = ldlt_.vectorD();
-    Scalar scale = std::numeric_limits<Scalar>::min();
-    for (Index i = 0; i < dim_; ++i) scale = std::max(scale, Scalar(std::abs(kkt_(i, i))));
     for (Index i = 0; i < dim_; ++i)
-      if (!(std::abs(d(i)) > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * scale))
-        return Status::NotPositiveDefinite;
+      if (!(d(i) != Scalar(0)) || !std::isfinite(d(i))) return Status::NotPositiveDefinite;
     return Status::Success;
   }
 

@@ -465,11 +465,11 @@ class OcpQpIpm {
     v.head(nx_) = z.x;
     if (k < n_) {
       v.segment(nx_, nu_) = z.u;
-      v.tail(ng_).noalias() = s.C * z.x;
-      v.tail(ng_).noalias() += s.D * z.u;
+      if constexpr (NG != 0) v.tail(ng_).noalias() = s.C * z.x;
+      if constexpr (NG != 0) v.tail(ng_).noalias() += s.D * z.u;
     } else {
       v.segment(nx_, nu_).setZero();
-      v.tail(ng_).noalias() = s.C * z.x;
+      if constexpr (NG != 0) v.tail(ng_).noalias() = s.C * z.x;
     }
   }
 
@@ -491,7 +491,7 @@ class OcpQpIpm {
       // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u).
       w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier
       w.cx = -w.dv.head(nx_);
-      w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
+      if constexpr (NG != 0) w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
       if (k > 0) w.cx -= it_[idx(k - 1)].pi;
       w.rx = w.cx;
       w.rx.noalias() += s.Q * z.x;
@@ -501,7 +501,7 @@ class OcpQpIpm {
         w.rx.noalias() += s.A.transpose() * z.pi;
         w.rx.noalias() += s.S.transpose() * z.u;
         w.cu = -w.dv.segment(nx_, nu_);
-        w.cu.noalias() -= s.D.transpose() * w.dv.tail(ng_);
+        if constexpr (NG != 0) w.cu.noalias() -= s.D.transpose() * w.dv.tail(ng_);
         w.cu.noalias() += s.B.transpose() * z.pi;
         w.ru = w.cu;
         w.ru.noalias() += s.R * z.u;
@@ -593,7 +593,9 @@ class OcpQpIpm {
 
   /// Complementarity right-hand sides rc (predictor: t lam; corrector: + dt dlam - sigma mu).
   void complementarity_rhs(Scalar sigma, Scalar mu, bool corrector) {
-    const Scalar smu = sigma * mu;
+    // Centring target floored at a tenth of the complementarity tolerance: driving mu far
+    // below what termination needs only inflates W = lam/t and the round-off of the step.
+    const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
     for (Index k = 0; k <= n_; ++k) {
       const Iterate& z = it_[idx(k)];
       Work& w = work_[idx(k)];
@@ -637,10 +639,10 @@ class OcpQpIpm {
         }
       }
       w.hx = w.rx + w.dv.head(nx_);
-      w.hx.noalias() += s.C.transpose() * w.dv.tail(ng_);
+      if constexpr (NG != 0) w.hx.noalias() += s.C.transpose() * w.dv.tail(ng_);
       if (k < n_) {
         w.hu = w.ru + w.dv.segment(nx_, nu_);
-        w.hu.noalias() += s.D.transpose() * w.dv.tail(ng_);
+        if constexpr (NG != 0) w.hu.noalias() += s.D.transpose() * w.dv.tail(ng_);
       } else {
         w.hu.setZero();
       }
@@ -654,11 +656,11 @@ class OcpQpIpm {
       w.dv.head(nx_) = w.dx;
       if (k < n_) {
         w.dv.segment(nx_, nu_) = w.du;
-        w.dv.tail(ng_).noalias() = s.C * w.dx;
-        w.dv.tail(ng_).noalias() += s.D * w.du;
+        if constexpr (NG != 0) w.dv.tail(ng_).noalias() = s.C * w.dx;
+        if constexpr (NG != 0) w.dv.tail(ng_).noalias() += s.D * w.du;
       } else {
         w.dv.segment(nx_, nu_).setZero();
-        w.dv.tail(ng_).noalias() = s.C * w.dx;
+        if constexpr (NG != 0) w.dv.tail(ng_).noalias() = s.C * w.dx;
       }
       for (Index i = 0; i < w.v.size(); ++i) {
         const Scalar dv = w.dv(i);

@@ -103,10 +103,12 @@ class RiccatiBackend {
       f.re.noalias() += s.B.transpose() * f.pb;
       f.ge = s.S;
       f.ge.noalias() += s.B.transpose() * f.pa;
-      if (qp.ng() > 0) {
-        gd_ = w.wg.asDiagonal() * s.D;
-        f.re.noalias() += s.D.transpose() * gd_;
-        f.ge.noalias() += gd_.transpose() * s.C;
+      if constexpr (NG != 0) {
+        if (qp.ng() > 0) {
+          gd_ = w.wg.asDiagonal() * s.D;
+          f.re.noalias() += s.D.transpose() * gd_;
+          f.ge.noalias() += gd_.transpose() * s.C;
+        }
       }
       f.llt.compute(f.re);
       if (f.llt.info() != Eigen::Success || !pivots_ok(f.llt.matrixLLT(), f.re))
@@ -199,17 +201,25 @@ class RiccatiBackend {
  private:
   template <typename CM, typename WV>
   void add_general(const CM& c, const WV& wg, StateMat& P) {
-    if (c.rows() == 0) return;
-    gc_ = wg.asDiagonal() * c;
-    P.noalias() += c.transpose() * gc_;
+    if constexpr (NG != 0) {
+      if (c.rows() == 0) return;
+      gc_ = wg.asDiagonal() * c;
+      P.noalias() += c.transpose() * gc_;
+    } else {
+      (void)c;
+      (void)wg;
+      (void)P;
+    }
   }
+  // Cholesky pivot test relative to each pivot's own diagonal entry: L_ii^2 = A_ii - sum_j L_ij^2,
+  // so L_ii^2 <= 8 eps A_ii means the pivot was lost to cancellation (numerically singular).
+  // A test relative to max_i A_ii would reject the well-posed, badly row-scaled matrices
+  // that barrier terms W = lam/t ~ 1e12 produce near convergence.
   template <typename L, typename A>
   static bool pivots_ok(const L& l, const A& a) {
-    Scalar scale = std::numeric_limits<Scalar>::min();
-    for (Index i = 0; i < a.rows(); ++i) scale = std::max(scale, Scalar(std::abs(a(i, i))));
-    const Scalar floor = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * scale;
     for (Index i = 0; i < a.rows(); ++i) {
       const Scalar lii = l(i, i);
+      const Scalar floor = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(a(i, i));
       if (!(lii * lii > floor) || !std::isfinite(lii)) return false;
     }
     return true;
