@@ -23,6 +23,8 @@ template <class Model>
 void run_f(benchmark::State& st, const Model& m, typename Model::State x, typename Model::Input u) {
   typename Model::State xdot(x.size());
   for (auto _ : st) {
+    benchmark::DoNotOptimize(x.data());  // the input is opaque: f is recomputed every time
+    benchmark::ClobberMemory();
     m.f(x, u, xdot);
     benchmark::DoNotOptimize(xdot.data());
     benchmark::ClobberMemory();
@@ -34,6 +36,8 @@ void run_jac(benchmark::State& st, const Model& m, typename Model::State x, type
   typename Model::StateJacobian fx(x.size(), x.size());
   typename Model::InputJacobian fu(x.size(), u.size());
   for (auto _ : st) {
+    benchmark::DoNotOptimize(x.data());
+    benchmark::ClobberMemory();
     m.jacobians(x, u, fx, fu);
     benchmark::DoNotOptimize(fx.data());
     benchmark::DoNotOptimize(fu.data());
@@ -47,6 +51,19 @@ void run_step(benchmark::State& st, const Model& m, typename Model::State x, typ
   typename Model::State xn(x.size());
   for (auto _ : st) {
     benchmark::DoNotOptimize(rk4.step(x, u, xn));
+    benchmark::ClobberMemory();
+  }
+}
+
+template <class Model>
+void run_step_ambient(benchmark::State& st, const Model& m, typename Model::State x,
+                      typename Model::Input u) {
+  rtoc::Rk4<Model> rk4(m, 0.02);
+  typename Model::State xn(x.size());
+  typename Model::StateJacobian fx(x.size(), x.size());
+  typename Model::InputJacobian fu(x.size(), u.size());
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(rk4.step(x, u, xn, fx, fu));
     benchmark::ClobberMemory();
   }
 }
@@ -87,6 +104,10 @@ void BM_Quadrotor_rk4_step(benchmark::State& st) {
   Quad q;
   run_step(st, q, quad_state(), q.hover_input());
 }
+void BM_Quadrotor_rk4_step_ambient_jacobians(benchmark::State& st) {
+  Quad q;
+  run_step_ambient(st, q, quad_state(), q.hover_input());
+}
 void BM_Quadrotor_rk4_step_tangent_jacobians(benchmark::State& st) {
   Quad q;
   run_step_tangent(st, q, quad_state(), q.hover_input());
@@ -111,6 +132,7 @@ BENCHMARK(BM_CartPole_rk4_step_jacobians);
 BENCHMARK(BM_Quadrotor_f);
 BENCHMARK(BM_Quadrotor_jacobians);
 BENCHMARK(BM_Quadrotor_rk4_step);
+BENCHMARK(BM_Quadrotor_rk4_step_ambient_jacobians);
 BENCHMARK(BM_Quadrotor_rk4_step_tangent_jacobians);
 BENCHMARK_TEMPLATE(BM_DoubleIntegrator_rk4_step_jacobians, 3)->Arg(3);
 BENCHMARK_TEMPLATE(BM_DoubleIntegrator_rk4_step_jacobians, rtoc::Dynamic)->Arg(3);

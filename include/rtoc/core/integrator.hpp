@@ -68,18 +68,12 @@ class IntegratorBase {
         ndx_(Manifold::is_euclidean ? nx_ : Index(NDX)),
         xn_(nx_),
         fx_(nx_, nx_),
-        fu_(nx_, nu_),
-        t_(nx_, ndx_),
-        ti_(ndx_, nx_),
-        tmp_(ndx_, nx_) {
+        fu_(nx_, nu_) {
     assert(dt > Scalar(0) && "integrator: dt must be positive");
     // Zero the workspace so that copying an integrator never reads indeterminate values.
     xn_.setZero();
     fx_.setZero();
     fu_.setZero();
-    t_.setZero();
-    ti_.setZero();
-    tmp_.setZero();
   }
 
   Scalar dt() const noexcept { return dt_; }
@@ -112,16 +106,7 @@ class IntegratorBase {
 
   /// Tangent Jacobians from the ambient ones held in fx_, fu_ (x: start, xn_: end).
   void to_tangent(const State& x, TangentJacobian& a, TangentInputJacobian& b) {
-    if constexpr (Manifold::is_euclidean) {
-      a = fx_;
-      b = fu_;
-    } else {
-      Manifold::tangent_map(x, t_);
-      Manifold::tangent_map_inverse(xn_, ti_);
-      tmp_.noalias() = ti_ * fx_;
-      a.noalias() = tmp_ * t_;
-      b.noalias() = ti_ * fu_;
-    }
+    Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
   }
 
   Model model_;
@@ -130,9 +115,6 @@ class IntegratorBase {
   State xn_;
   StateJacobian fx_;
   InputJacobian fu_;
-  Mat<Scalar, NX, NDX> t_;
-  Mat<Scalar, NDX, NX> ti_;
-  Mat<Scalar, NDX, NX> tmp_;
 };
 
 }  // namespace detail

@@ -13,6 +13,7 @@
 /// | `jacobian_difference(x0, x1, J0, J1)`    | `J0 = d(x1 ⊖ x0)/dx0`, `J1 = .../dx1`, ndx x nx |
 /// | `tangent_map(x, T)`                      | `T = d(x ⊕ dx)/d dx` at dx = 0         |
 /// | `tangent_map_inverse(x, Ti)`             | `Ti = d(y ⊖ x)/dy` at y = x; `Ti T = I`|
+/// | `tangent_jacobians(x, y, Fx, Fu, A, B)`  | `A = Ti(y) Fx T(x)`, `B = Ti(y) Fu` (discrete-map Jacobians in tangent coordinates) |
 /// | `normalize(x)`                           | project onto the manifold; Status      |
 /// | `normalize_jacobian_apply(x_raw, M)`     | `M <- dN(x_raw)/dx * M` (N = normalize)|
 /// | `is_euclidean`                           | true when all maps above are trivial   |
@@ -54,6 +55,13 @@ struct EuclideanManifold {
   static void tangent_map(const State& x, SqMat<Scalar, N>& t) { t.setIdentity(x.size(), x.size()); }
   static void tangent_map_inverse(const State& x, SqMat<Scalar, N>& t) {
     t.setIdentity(x.size(), x.size());
+  }
+  template <int NU>
+  static void tangent_jacobians(const State&, const State&, const SqMat<Scalar, N>& fx,
+                                const Mat<Scalar, N, NU>& fu, SqMat<Scalar, N>& a,
+                                Mat<Scalar, N, NU>& b) {
+    a = fx;
+    b = fu;
   }
   /// Nothing to project; InvalidInput when `x` holds NaN/Inf.
   static Status normalize(State& x) { return all_finite(x) ? Status::Success : Status::InvalidInput; }
@@ -135,6 +143,28 @@ struct RigidBodyManifold {
     t.template block<3, 4>(3, 3) =
         Scalar(2) * quat_left<Scalar>(quat_conjugate<Scalar>(quat(x))).template bottomRows<3>();
     t.template block<6, 6>(6, 7).setIdentity();
+  }
+
+  /// `A = Ti(y) Fx T(x)` and `B = Ti(y) Fu`, block by block: `T` and `Ti` are the
+  /// identity except on the quaternion rows/columns (3..6), so only those blocks are
+  /// multiplied (about 0.3k instead of 4k multiply-adds for the dense product).
+  template <int NU>
+  static void tangent_jacobians(const State& x, const State& y, const SqMat<Scalar, 13>& fx,
+                                const Mat<Scalar, 13, NU>& fu, SqMat<Scalar, 12>& a,
+                                Mat<Scalar, 12, NU>& b) {
+    const Mat<Scalar, 4, 3> t = Scalar(0.5) * quat_left<Scalar>(quat(x)).template rightCols<3>();
+    const Mat<Scalar, 3, 4> ti =
+        Scalar(2) * quat_left<Scalar>(quat_conjugate<Scalar>(quat(y))).template bottomRows<3>();
+    Mat<Scalar, 12, 13> m;  // Ti(y) Fx
+    m.template topRows<3>() = fx.template topRows<3>();
+    m.template middleRows<3>(3).noalias() = ti * fx.template middleRows<4>(3);
+    m.template bottomRows<6>() = fx.template bottomRows<6>();
+    a.template leftCols<3>() = m.template leftCols<3>();
+    a.template middleCols<3>(3).noalias() = m.template middleCols<4>(3) * t;
+    a.template rightCols<6>() = m.template rightCols<6>();
+    b.template topRows<3>() = fu.template topRows<3>();
+    b.template middleRows<3>(3).noalias() = ti * fu.template middleRows<4>(3);
+    b.template bottomRows<6>() = fu.template bottomRows<6>();
   }
 
   static Status normalize(State& x) {
