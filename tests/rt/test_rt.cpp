@@ -128,7 +128,10 @@ TEST(Realtime, UnprivilegedRequestsArePermissionDenied) {
     if (geteuid() == 0 && setuid(65534) != 0) _exit(10);
     int code = 0;
     if (rtoc::set_fifo_priority(10) != Status::PermissionDenied) code |= 1;
+#if !defined(__SANITIZE_ADDRESS__)
+    // (AddressSanitizer intercepts mlockall as a no-op that reports success.)
     if (rtoc::lock_memory() != Status::PermissionDenied) code |= 2;
+#endif
     _exit(code);
   }
   int st = 0;
