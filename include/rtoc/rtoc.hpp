@@ -14,3 +14,5 @@
 #include "rtoc/models/cartpole.hpp"
 #include "rtoc/models/double_integrator.hpp"
 #include "rtoc/models/quadrotor.hpp"
+#include "rtoc/rt/latency_histogram.hpp"
+#include "rtoc/rt/realtime.hpp"
