@@ -14,5 +14,6 @@
 #include "rtoc/models/cartpole.hpp"
 #include "rtoc/models/double_integrator.hpp"
 #include "rtoc/models/quadrotor.hpp"
+#include "rtoc/rt/fallback.hpp"
 #include "rtoc/rt/latency_histogram.hpp"
 #include "rtoc/rt/realtime.hpp"

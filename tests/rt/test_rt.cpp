@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "rtoc/core/allocation_counter.hpp"
+#include "rtoc/rt/fallback.hpp"
 #include "rtoc/rt/latency_histogram.hpp"
 #include "rtoc/rt/realtime.hpp"
 
@@ -179,6 +180,159 @@ TEST(PeriodicLoop, StopsEarlyAndRejectsBadPeriod) {
   rtoc::PeriodicLoop bad(0);
   EXPECT_EQ(bad.run(3, [](std::uint64_t) { return true; }, stats), Status::InvalidInput);
   EXPECT_EQ(stats.ticks, 0u);
+}
+
+// ---------------------------------------------------------------- fallback chain
+
+using Euclid2 = rtoc::EuclideanManifold<double, 2>;
+using Chain = rtoc::FallbackChain<double, Euclid2, 1>;
+using rtoc::FallbackLevel;
+using rtoc::FallbackReason;
+
+Chain make_chain(std::int64_t budget_ns = 0, int recovery = 3) {
+  Chain::Settings s;
+  s.u_min = Chain::Input(-1.0);
+  s.u_max = Chain::Input(1.0);
+  s.u_last_resort = Chain::Input(5.0);  // clamped to 1 when applied
+  s.time_budget_ns = budget_ns;
+  s.recovery_ticks = recovery;
+  Chain::Gain k;
+  k << 1.0, 2.0;
+  return Chain(s, k, Chain::State::Zero(), Chain::Input::Zero());
+}
+
+struct Script {
+  Status status = Status::Success;
+  double u = 0.5;
+  int sleep_ms = 0;
+  Status operator()(const Chain::State&, Chain::Input& out) const {
+    if (sleep_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms));
+    out(0) = u;
+    return status;
+  }
+};
+const auto kValid = [](const Chain::State&) { return true; };
+const auto kBrake = [](const Chain::State&, Chain::Input& u) { u(0) = -0.3; };
+
+TEST(FallbackChain, LevelsFollowTheDocumentedConditions) {
+  Chain chain = make_chain(2'000'000, 3);
+  ASSERT_EQ(chain.status(), Status::Success);
+  const Chain::State x(0.1, 0.2);
+  Chain::Input u(0.0);
+  // Healthy primary: used, clamped to the box.
+  auto info = chain.step(x, Script{Status::Success, 5.0}, kValid, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::Primary);
+  EXPECT_EQ(u(0), 1.0);
+  // Non-Success status -> LQR u = u_ref - K (x - x_ref) = -(0.1 + 2 * 0.2) = -0.5.
+  info = chain.step(x, Script{Status::Infeasible}, kValid, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::Lqr);
+  EXPECT_EQ(info.reason, FallbackReason::PrimaryStatus);
+  EXPECT_EQ(info.primary_status, Status::Infeasible);
+  EXPECT_DOUBLE_EQ(u(0), -0.5);
+  // Hysteresis: two healthy ticks still on LQR (Recovering), the third is Primary.
+  for (int k = 0; k < 2; ++k) {
+    info = chain.step(x, Script{}, kValid, kBrake, u);
+    EXPECT_EQ(info.level, FallbackLevel::Lqr);
+    EXPECT_EQ(info.reason, FallbackReason::Recovering);
+  }
+  info = chain.step(x, Script{}, kValid, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::Primary);
+  EXPECT_EQ(u(0), 0.5);
+  // NaN output.
+  info = chain.step(x, Script{Status::Success, std::nan("")}, kValid, kBrake, u);
+  EXPECT_EQ(info.reason, FallbackReason::NonFinite);
+  EXPECT_EQ(info.level, FallbackLevel::Lqr);
+  // A primary that takes 5 ms against a 2 ms budget (sleep never returns early).
+  info = chain.step(x, Script{Status::Success, 0.5, 5}, kValid, kBrake, u);
+  EXPECT_EQ(info.reason, FallbackReason::TimeBudget);
+  EXPECT_GE(info.primary_ns, 5'000'000);
+  // Invalid state: safe stop, primary not consulted.
+  bool called = false;
+  auto spy = [&called](const Chain::State&, Chain::Input& out) { called = true; out(0) = 0.0; return Status::Success; };
+  info = chain.step(Chain::State(std::nan(""), 0.0), spy, kValid, kBrake, u);
+  EXPECT_FALSE(called);
+  EXPECT_EQ(info.level, FallbackLevel::SafeStop);
+  EXPECT_EQ(info.reason, FallbackReason::StateInvalid);
+  EXPECT_DOUBLE_EQ(u(0), -0.3);
+  info = chain.step(x, spy, [](const Chain::State& s) { return std::abs(s(0)) < 0.05; }, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::SafeStop);
+  // LQR overflow (finite state, infinite K x) -> safe stop; a NaN safe stop -> last resort.
+  info = chain.step(Chain::State(1e308, 1e308), Script{Status::Infeasible}, kValid, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::SafeStop);
+  EXPECT_EQ(info.reason, FallbackReason::LqrFailure);
+  info = chain.step(Chain::State(std::nan(""), 0.0), Script{}, kValid,
+                    [](const Chain::State&, Chain::Input& o) { o(0) = std::nan(""); }, u);
+  EXPECT_EQ(info.level, FallbackLevel::LastResort);
+  EXPECT_EQ(u(0), 1.0);  // u_last_resort = 5 clamped into [-1, 1]
+  // Counters add up.
+  std::uint64_t per_level = 0, per_reason = 0;
+  for (auto c : info.level_count) per_level += c;
+  for (auto c : info.reason_count) per_reason += c;
+  EXPECT_EQ(per_level, info.ticks);
+  EXPECT_EQ(per_reason, info.ticks);
+  EXPECT_GE(info.transitions, 5u);
+}
+
+TEST(FallbackChain, InvalidConfigurationAppliesASafeFiniteInput) {
+  Chain::Settings s;
+  s.u_min = Chain::Input(1.0);
+  s.u_max = Chain::Input(-1.0);  // unordered
+  s.u_last_resort = Chain::Input(0.0);
+  EXPECT_EQ(s.validate(), Status::InvalidInput);
+  Chain chain(s, Chain::Gain::Zero(), Chain::State::Zero(), Chain::Input::Zero());
+  EXPECT_EQ(chain.status(), Status::InvalidInput);
+  Chain::Input u(7.0);
+  const auto& info = chain.step(Chain::State::Zero(), Script{}, kValid, kBrake, u);
+  EXPECT_EQ(info.level, FallbackLevel::LastResort);
+  EXPECT_EQ(u(0), 0.0);
+  Chain good = make_chain();
+  Chain::Gain bad;
+  bad << std::nan(""), 0.0;
+  EXPECT_EQ(good.set_lqr(bad, Chain::State::Zero(), Chain::Input::Zero()), Status::InvalidInput);
+}
+
+// Property: whatever the primary and the state do, the applied input is finite and in
+// the box, and the chain allocates nothing.
+TEST(FallbackChain, RandomAbuseAlwaysYieldsBoundedFiniteInputs) {
+  using Quad = rtoc::RigidBodyManifold<double>;
+  using QChain = rtoc::FallbackChain<double, Quad, 4>;
+  QChain::Settings s;
+  s.u_min = QChain::Input::Zero();
+  s.u_max = QChain::Input::Constant(10.0);
+  s.u_last_resort = QChain::Input::Zero();
+  s.recovery_ticks = 2;
+  QChain::Gain k = QChain::Gain::Constant(0.5);
+  QChain::State xref = QChain::State::Zero();
+  xref(3) = 1.0;
+  QChain chain(s, k, xref, QChain::Input::Constant(3.68));
+  ASSERT_EQ(chain.status(), Status::Success);
+  std::mt19937 g(3);
+  std::uniform_real_distribution<double> wild(-1e6, 1e6);
+  const double specials[] = {std::nan(""), HUGE_VAL, -HUGE_VAL, 1e300, -1e-310};
+  QChain::Input u = QChain::Input::Zero();
+  rtoc::testing::AllocationScope scope;
+  for (int t = 0; t < 10000; ++t) {
+    QChain::State x = xref;
+    for (int i = 0; i < 13; ++i) x(i) += (g() % 4 == 0) ? wild(g) : 0.01 * wild(g) * 1e-6;
+    if (g() % 50 == 0) x(g() % 13) = specials[g() % 5];
+    const int mode = int(g() % 6);
+    auto primary = [&](const QChain::State&, QChain::Input& out) {
+      for (int i = 0; i < 4; ++i) out(i) = mode == 3 ? specials[g() % 5] : wild(g);
+      return mode == 1 ? Status::Infeasible : (mode == 2 ? Status::MaxIterations : Status::Success);
+    };
+    auto valid = [&](const QChain::State& s2) { return mode != 4 && std::abs(s2(3)) <= 1e5; };
+    auto stop = [&](const QChain::State&, QChain::Input& out) {
+      out.setConstant(mode == 5 ? std::nan("") : 1.0);
+    };
+    const auto& info = chain.step(x, primary, valid, stop, u);
+    ASSERT_TRUE(rtoc::all_finite(u)) << t;
+    ASSERT_TRUE((u.array() >= 0.0).all() && (u.array() <= 10.0).all()) << t;
+    ASSERT_EQ(info.ticks, std::uint64_t(t + 1));
+  }
+  EXPECT_EQ(scope.allocations(), 0u);
+  const auto& info = chain.info();
+  for (int l = 0; l < rtoc::kFallbackLevelCount; ++l)
+    EXPECT_GT(info.level_count[l], 0u) << rtoc::to_string(static_cast<FallbackLevel>(l));
 }
 
 }  // namespace
