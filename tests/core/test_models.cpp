@@ -271,6 +271,28 @@ TEST(Quadrotor, JacobiansMatchFiniteDifferences) {
   }
 }
 
+// The structured product used by Rk4 must equal the dense product for any Jacobian
+// the model produces (its sparsity pattern is fixed).
+TEST(Quadrotor, StructuredJacobianProductEqualsDenseProduct) {
+  const Quad m;
+  for (int t = 0; t < 50; ++t) {
+    Quad::Input u;
+    for (int i = 0; i < 4; ++i) u(i) = uniform(0, 10);
+    Quad::StateJacobian fx;
+    Quad::InputJacobian fu;
+    m.jacobians(random_quad_state(), u, fx, fu);
+    const Quad::StateJacobian mx = Quad::StateJacobian::Random();
+    const Quad::InputJacobian mu = Quad::InputJacobian::Random();
+    Quad::StateJacobian ox;
+    Quad::InputJacobian ou;
+    Quad::jacobian_product<13>(fx, mx, ox);
+    Quad::jacobian_product<4>(fx, mu, ou);
+    // Same sums in a different order: rounding-level differences only.
+    EXPECT_LT(rel_err(ox, Quad::StateJacobian(fx * mx)), 1e-14);
+    EXPECT_LT(rel_err(ou, Quad::InputJacobian(fx * mu)), 1e-14);
+  }
+}
+
 TEST(Quadrotor, HoverIsAnEquilibriumAndThrustActsAlongBodyZ) {
   const Quad m;
   Quad::State xd = Quad::State::Zero();

@@ -18,6 +18,9 @@
 ///   void f(const State& x, const Input& u, State& xdot) const;          // xdot = f(x, u)
 ///   void jacobians(const State& x, const Input& u,
 ///                  StateJacobian& fx, InputJacobian& fu) const;         // df/dx, df/du
+///   // optional: out = fx * m skipping the structural zeros of fx (used by Rk4)
+///   template <int K> static void jacobian_product(const StateJacobian& fx,
+///                                                 const Mat<S, nx, K>& m, Mat<S, nx, K>& out);
 /// };
 /// \endcode
 /// Jacobians are analytic and in ambient coordinates; `rtoc::Rk4` chains them into

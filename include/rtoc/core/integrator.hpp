@@ -29,6 +29,8 @@
 
 #include <Eigen/Core>
 #include <cassert>
+#include <type_traits>
+#include <utility>
 
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/dynamics.hpp"
@@ -39,6 +41,27 @@
 namespace rtoc {
 
 namespace detail {
+
+template <typename M, typename A, typename X, typename = void>
+struct has_jacobian_product : std::false_type {};
+template <typename M, typename A, typename X>
+struct has_jacobian_product<M, A, X,
+                            std::void_t<decltype(M::jacobian_product(std::declval<const A&>(),
+                                                                     std::declval<const X&>(),
+                                                                     std::declval<X&>()))>>
+    : std::true_type {};
+
+/// `out = fx * m`. A model whose state Jacobian has a fixed sparsity pattern may
+/// provide `static void jacobian_product(const StateJacobian& fx, const Mat& m, Mat& out)`
+/// to skip the structural zeros (the quadrotor does); otherwise a dense product.
+template <typename Model, typename A, typename X>
+void jacobian_product(const Model&, const A& fx, const X& m, X& out) {
+  if constexpr (has_jacobian_product<Model, A, X>::value) {
+    Model::jacobian_product(fx, m, out);
+  } else {
+    out.noalias() = fx * m;
+  }
+}
 
 /// Shared state and the tangent-space mapping of the explicit integrators.
 template <typename Model>
@@ -223,10 +246,13 @@ class Rk4 : public detail::IntegratorBase<Model> {
       xs_ = x + c[i] * (*kprev[i]);
       m.f(xs_, u, *k[i]);
       m.jacobians(xs_, u, a_, b_);
-      dkx_[cur] = a_;
-      dkx_[cur].noalias() += c[i] * (a_ * dkx_[prev]);
-      dku_[cur] = b_;
-      dku_[cur].noalias() += c[i] * (a_ * dku_[prev]);
+      // dk_cur = A_i + c A_i dk_prev (and B_i + c A_i dk_prev^u)
+      detail::jacobian_product(m, a_, dkx_[prev], dkx_[cur]);
+      dkx_[cur] *= c[i];
+      dkx_[cur] += a_;
+      detail::jacobian_product(m, a_, dku_[prev], dku_[cur]);
+      dku_[cur] *= c[i];
+      dku_[cur] += b_;
       fx += w[i] * dkx_[cur];
       fu += w[i] * dku_[cur];
     }

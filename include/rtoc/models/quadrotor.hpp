@@ -120,6 +120,22 @@ struct Quadrotor {
     fu.template block<3, 4>(10, 0) = inertia.cwiseInverse().asDiagonal() * mix.template bottomRows<3>();
   }
 
+  /// \brief `out = fx * m` for a state Jacobian `fx` of this model, skipping its
+  /// structural zeros: rows 0..2 are `[0 0 I 0]` (pdot = v), rows 3..6 touch the
+  /// quaternion and rate columns, rows 7..9 the quaternion, rows 10..12 the rates.
+  /// About 650 instead of 2197 multiply-adds for a 13x13 `m` (used by Rk4).
+  /// \param[in]  fx  13 x 13 Jacobian from `jacobians()`
+  /// \param[in]  m   13 x k
+  /// \param[out] out 13 x k (must not alias m)
+  template <int K>
+  static void jacobian_product(const StateJacobian& fx, const Mat<S, 13, K>& m, Mat<S, 13, K>& out) noexcept {
+    out.template topRows<3>() = m.template middleRows<3>(7);
+    out.template middleRows<4>(3).noalias() = fx.template block<4, 4>(3, 3) * m.template middleRows<4>(3);
+    out.template middleRows<4>(3).noalias() += fx.template block<4, 3>(3, 10) * m.template bottomRows<3>();
+    out.template middleRows<3>(7).noalias() = fx.template block<3, 4>(7, 3) * m.template middleRows<4>(3);
+    out.template bottomRows<3>().noalias() = fx.template block<3, 3>(10, 10) * m.template bottomRows<3>();
+  }
+
  private:
   /// Third column of R(q): the body z axis in the world frame.
   static V3 thrust_axis(const Quat<S>& q) noexcept {
