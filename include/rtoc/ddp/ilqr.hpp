@@ -1,0 +1,698 @@
+#pragma once
+/// \file
+/// \brief `rtoc::IlqrSolver`: Gauss–Newton iLQR with input boxes (box-DDP) and the
+/// feasibility-driven multiple-shooting mode (FDDP), in the tangent space of the
+/// model's state manifold.
+///
+/// Papers implemented:
+/// - W. Li, E. Todorov, "Iterative linear quadratic regulator design for nonlinear
+///   biological movement systems", ICINCO 2004 (Gauss–Newton iLQR);
+/// - Y. Tassa, T. Erez, E. Todorov, "Synthesis and stabilization of complex behaviors
+///   through online trajectory optimization", IROS 2012, Sec. II (regularisation schedule,
+///   backward-pass update of V that stays consistent with the regularised gains);
+/// - Y. Tassa, N. Mansard, E. Todorov, "Control-limited differential dynamic
+///   programming", ICRA 2014 (box-QP for k, clamped rows of K zeroed);
+/// - C. Mastalli et al., "Crocoddyl: An efficient and versatile framework for
+///   multi-contact optimal control", ICRA 2020, Sec. IV (FDDP: gaps carried in the
+///   backward pass, closed by the nonlinear rollout, acceptance of cost increases).
+///
+/// Math-to-code map (tangent coordinates dx; `(+)`, `(-)` the manifold's integrate/difference):
+/// ```
+///  linearise():   F(x_k,u_k), A_k = dF/ddx, B_k = dF/du              (Rk4::step_tangent)
+///                 d_{k+1} = F(x_k,u_k) (-) x_{k+1},  d_0 = x0 (-) x_0  (gaps; 0 when feasible)
+///                 l_x = T' l_x^amb, l_xx = T' l_xx^amb T, l_ux = l_ux^amb T  (T = tangent_map(x_k))
+///  backward():    V_N = l_N
+///                 v+   = V_x,k+1 + V_xx,k+1 d_{k+1}
+///                 Q_x  = l_x + A'v+            Q_u  = l_u + B'v+
+///                 Q_xx = l_xx + A'V_xx A       Q_uu = l_uu + B'V_xx B     Q_ux = l_ux + B'V_xx A
+///                 regularised: Q_uu + lambda I           (RegularizationMode::ControlHessian)
+///                          or  Q_uu + lambda B'B, Q_ux + lambda B'A  (ValueHessian: V_xx + lambda I)
+///                 k = -Q_uu^-1 Q_u,  K = -Q_uu^-1 Q_ux   (unbounded, Cholesky)
+///                 k = argmin_{lb-u <= k <= ub-u} 0.5 k'Q_uu k + Q_u'k (BoxQp),
+///                     K_free = -Q_uu,ff^-1 Q_ux,free,  K_clamped = 0            (bounded)
+///                 V_x  = Q_x + K'Q_uu k + K'Q_u + Q_ux'k      (unregularised Q's: V is the
+///                 V_xx = Q_xx + K'Q_uu K + K'Q_ux + Q_ux'K     exact closed-loop model value)
+///                 symmetrise V_xx;  dV1 += k'Q_u;  dV2 += 0.5 k'Q_uu k
+///  expected change of the model cost for step alpha:  dJ(alpha) = alpha dV1 + alpha^2 dV2
+///                 (infeasible: dV1, dV2 from one linear rollout of the affine model, which is
+///                  exactly linear in alpha because k and the gaps are both scaled by alpha)
+///  forward(alpha): x^_0 = x0 (feasible) or x_0 (+) alpha d_0 (infeasible)
+///                 u^_k = clamp(u_k + alpha k_k + K_k (x^_k (-) x_k), lower, upper)
+///                 x^_{k+1} = F(x^_k, u^_k) (+) (alpha - 1) d_{k+1}
+///  accept when J - J^ >= armijo * (-dJ(alpha))  (or, infeasible with -dJ < 0,
+///                 J - J^ >= infeasible_increase * (-dJ(alpha)));  alpha = 1, 1/2, ... >= alpha_min
+///  converged when feasible and -dV1 <= tolerance (1 + |J|)
+/// ```
+/// Regularisation schedule (Tassa et al. 2012): increase `delta = max(delta f, f)`,
+/// `lambda = max(lambda delta, lambda_min)`; decrease `delta = min(delta / f, 1/f)`,
+/// `lambda = lambda delta`, set to 0 below `lambda_min`. Increased after a failed
+/// factorisation (the backward pass is repeated) and after a failed line search (no
+/// step is taken); decreased after every accepted step.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include "rtoc/core/checks.hpp"
+#include "rtoc/core/integrator.hpp"
+#include "rtoc/core/linalg.hpp"
+#include "rtoc/core/manifold.hpp"
+#include "rtoc/core/status.hpp"
+#include "rtoc/core/types.hpp"
+#include "rtoc/ddp/box_qp.hpp"
+#include "rtoc/ddp/problem.hpp"
+
+namespace rtoc {
+
+/// \brief Where the Levenberg–Marquardt term enters the backward pass.
+enum class RegularizationMode : int {
+  ControlHessian,  ///< Q_uu + lambda I
+  ValueHessian,    ///< V_xx + lambda I in Q_uu and Q_ux (Tassa et al. 2012, eq. 10)
+};
+
+/// \brief Settings of IlqrSolver (units: cost units unless stated).
+template <typename Scalar>
+struct IlqrSettings {
+  /// Cap on accepted steps (>= 0).
+  int max_iterations = 1000;
+  /// Convergence: feasible and expected first-order reduction `-dV1 <= tolerance (1 + |J|)`
+  /// (> 0). Default 1e4 eps (2.2e-12 in double, 1.2e-3 in float).
+  Scalar tolerance = Scalar(1e4) * std::numeric_limits<Scalar>::epsilon();
+  Scalar lambda_init = Scalar(1e-6);    ///< initial regularisation (>= 0)
+  Scalar lambda_min = Scalar(1e-6);     ///< below it a decrease sets lambda to 0 (> 0)
+  Scalar lambda_max = Scalar(1e10);     ///< above it the solve stops (> lambda_min)
+  Scalar lambda_factor = Scalar(1.6);   ///< growth factor f of the schedule (> 1), Tassa 2012
+  RegularizationMode regularization = RegularizationMode::ControlHessian;  ///< see enum
+  Scalar alpha_min = Scalar(1) / Scalar(1024);  ///< smallest line-search step, 2^-10 (0, 1]
+  Scalar armijo = Scalar(0.1);          ///< sufficient-decrease fraction (0, 1), Crocoddyl's 0.1
+  /// FDDP: while infeasible, a cost increase up to this multiple of the predicted
+  /// increase is accepted (>= 1); Crocoddyl's `th_acceptnegstep` = 2.
+  Scalar infeasible_increase = Scalar(2);
+  BoxQpSettings<Scalar> box_qp;  ///< settings of the per-stage box QP (Tassa 2014 defaults)
+
+  /// \brief Success, or InvalidInput when a field is outside its documented range.
+  Status validate() const noexcept {
+    const bool good = max_iterations >= 0 && tolerance > Scalar(0) && std::isfinite(tolerance) &&
+                      lambda_init >= Scalar(0) && lambda_min > Scalar(0) &&
+                      lambda_max > lambda_min && std::isfinite(lambda_max) &&
+                      lambda_init <= lambda_max && lambda_factor > Scalar(1) &&
+                      std::isfinite(lambda_factor) && alpha_min > Scalar(0) &&
+                      alpha_min <= Scalar(1) && armijo > Scalar(0) && armijo < Scalar(1) &&
+                      infeasible_increase >= Scalar(1) && std::isfinite(infeasible_increase);
+    return good ? box_qp.validate() : Status::InvalidInput;
+  }
+};
+
+/// \brief One line of the per-iteration log (passed to the callback).
+template <typename Scalar>
+struct IlqrIterationLog {
+  int iteration = 0;                     ///< accepted steps so far
+  Scalar cost = Scalar(0);               ///< cost after the step (before, if rejected)
+  Scalar expected_reduction = Scalar(0); ///< -(alpha dV1 + alpha^2 dV2) at the tried alpha
+  Scalar actual_reduction = Scalar(0);   ///< J - J^ (0 when rejected)
+  Scalar alpha = Scalar(0);              ///< accepted step (0 when the line search failed)
+  Scalar lambda = Scalar(0);             ///< regularisation used by the backward pass
+  Scalar gradient_norm = Scalar(0);      ///< max_k |projected Q_u,k|_inf of the backward pass
+  Scalar gap_norm = Scalar(0);           ///< max_k |d_k|_inf before the step
+  bool accepted = false;                 ///< step accepted
+};
+
+/// \brief Result of IlqrSolver::solve.
+template <typename Scalar>
+struct IlqrInfo {
+  Status status = Status::InvalidInput;   ///< see docs/ddp.md for each value
+  int iterations = 0;                     ///< accepted steps
+  int backward_passes = 0;                ///< backward passes run (including retries)
+  int line_search_failures = 0;           ///< rejected line searches (lambda increased)
+  Scalar cost = Scalar(0);                ///< cost of the last iterate
+  Scalar expected_reduction = Scalar(0);  ///< -dV1 of the last backward pass
+  Scalar gradient_norm = Scalar(0);       ///< max_k |projected Q_u|_inf of the last backward pass
+  Scalar gap_norm = Scalar(0);            ///< max_k |d_k|_inf of the last iterate (0: feasible)
+  Scalar lambda = Scalar(0);              ///< final regularisation
+};
+
+/// \brief iLQR / box-DDP / FDDP solver (see file comment for the algorithm).
+///
+/// \tparam Problem an `rtoc::DdpProblem<Integrator, Cost>`
+/// \tparam N       horizon (number of inputs), fixed or Dynamic (then given to the constructor)
+///
+/// All trajectory storage is allocated in the constructor; `solve()` allocates
+/// nothing when the model sizes are fixed (the horizon may be Dynamic).
+template <typename Problem, int N = Dynamic>
+class IlqrSolver {
+ public:
+  using Integrator = typename Problem::Integrator;
+  using Cost = typename Problem::Cost;
+  using Scalar = typename Integrator::Scalar;
+  using Manifold = typename Integrator::Manifold;
+  static constexpr int NX = Integrator::NX;
+  static constexpr int NU = Integrator::NU;
+  static constexpr int NDX = Integrator::NDX;
+  using State = Vec<Scalar, NX>;
+  using Input = Vec<Scalar, NU>;
+  using Tangent = Vec<Scalar, NDX>;
+  using TangentMat = SqMat<Scalar, NDX>;
+  using TangentInputMat = Mat<Scalar, NDX, NU>;
+  using GainMat = Mat<Scalar, NU, NDX>;
+  using InputMat = SqMat<Scalar, NU>;
+  using StateTrajectory = std::vector<State>;
+  using InputTrajectory = std::vector<Input>;
+  using GainTrajectory = std::vector<GainMat>;
+  using Settings = IlqrSettings<Scalar>;
+  using Info = IlqrInfo<Scalar>;
+  using Log = IlqrIterationLog<Scalar>;
+  /// Per-iteration callback: called after every line search with the log line and
+  /// the user pointer given to set_callback(). Must not throw.
+  using Callback = void (*)(const Log&, void* user);
+
+  /// \param[in] problem  problem (copied)
+  /// \param[in] settings settings (copied; validated by solve())
+  /// \param[in] horizon  N (must equal N when N is fixed; >= 1). Allocates all storage.
+  explicit IlqrSolver(const Problem& problem, const Settings& settings = {},
+                      Index horizon = (N == Dynamic ? 1 : N))
+      : problem_(problem),
+        settings_(settings),
+        n_(horizon),
+        nx_(problem.integrator.state_dim()),
+        ndx_(problem.integrator.tangent_dim()),
+        nu_(problem.integrator.input_dim()),
+        box_(settings.box_qp, nu_),
+        chol_(nu_) {
+    assert((N == Dynamic || horizon == N) && horizon >= 1 && "IlqrSolver: bad horizon");
+    const std::size_t n = std::size_t(n_), n1 = n + 1;
+    const State zx = State::Zero(nx_);
+    const Input zu = Input::Zero(nu_);
+    const Tangent zt = Tangent::Zero(ndx_);
+    const TangentMat zt2 = TangentMat::Zero(ndx_, ndx_);
+    const TangentInputMat zb = TangentInputMat::Zero(ndx_, nu_);
+    const GainMat zk = GainMat::Zero(nu_, ndx_);
+    const InputMat zu2 = InputMat::Zero(nu_, nu_);
+    xs_.assign(n1, zx); xs_try_.assign(n1, zx); sol_xs_.assign(n1, zx);
+    us_.assign(n, zu); us_try_.assign(n, zu); sol_us_.assign(n, zu);
+    gaps_.assign(n1, zt);
+    a_.assign(n, zt2); b_.assign(n, zb);
+    lx_.assign(n1, zt); lxx_.assign(n1, zt2);
+    lu_.assign(n, zu); luu_.assign(n, zu2); lux_.assign(n, zk);
+    k_.assign(n, zu); kk_.assign(n, zk); sol_k_.assign(n, zu); sol_kk_.assign(n, zk);
+    vx_.assign(n1, zt); vxx_.assign(n1, zt2);
+    x0_ = zx; xnext_ = zx;
+    lx_amb_ = zx; lxx_amb_ = SqMat<Scalar, NX>::Zero(nx_, nx_); lux_amb_ = Mat<Scalar, NU, NX>::Zero(nu_, nx_);
+    t_ = Mat<Scalar, NX, NDX>::Zero(nx_, ndx_); tmp_xd_ = Mat<Scalar, NX, NDX>::Zero(nx_, ndx_);
+    vplus_ = zt; qx_ = zt; dx_ = zt; dxn_ = zt;
+    va_ = zt2; qxx_ = zt2; tmp_dd_ = zt2;
+    vb_ = zb;
+    qu_ = zu; quk_ = zu; lbk_ = zu; ubk_ = zu; du_ = zu;
+    quu_ = zu2; quu_r_ = zu2;
+    qux_ = zk; qux_r_ = zk;
+  }
+
+  /// \brief Solve from a control guess (iLQR / box-DDP): the initial state trajectory
+  /// is the rollout of `us_guess` (clamped into the box) from `x0`.
+  /// \param[in] x0       initial state (nx), finite, on the manifold (normalised if not unit)
+  /// \param[in] us_guess N inputs (nu each), finite
+  /// \return info. On Success the solution (states(), inputs(), gains) is replaced;
+  ///   on any other status it is kept. Statuses: Success, MaxIterations,
+  ///   MinStepReached (lambda > lambda_max after failed line searches),
+  ///   NotPositiveDefinite (lambda > lambda_max after failed factorisations),
+  ///   NumericalFailure (non-finite rollout or derivatives), InvalidInput.
+  const Info& solve(const State& x0, const InputTrajectory& us_guess) {
+    if (!check_inputs(x0, nullptr, us_guess)) return info_;
+    for (Index k = 0; k < n_; ++k) us_[k] = clamp(us_guess[std::size_t(k)]);
+    feasible_ = true;
+    xs_[0] = x0_;
+    for (Index k = 0; k < n_; ++k)
+      if (problem_.integrator.step(xs_[k], us_[k], xs_[k + 1]) != Status::Success)
+        return fail(Status::NumericalFailure);
+    return run();
+  }
+
+  /// \brief Solve from a state and control guess (FDDP): `xs_guess` need not be
+  /// dynamically feasible; the gaps `F(x_k, u_k) (-) x_{k+1}` and `x0 (-) x_0` are
+  /// closed by the iterations (a full step closes them all).
+  /// \param[in] x0       initial state (nx)
+  /// \param[in] xs_guess N+1 states (nx each), finite, on the manifold
+  /// \param[in] us_guess N inputs (nu each), finite
+  /// \return as the other overload.
+  const Info& solve(const State& x0, const StateTrajectory& xs_guess, const InputTrajectory& us_guess) {
+    if (!check_inputs(x0, &xs_guess, us_guess)) return info_;
+    for (Index k = 0; k < n_; ++k) us_[k] = clamp(us_guess[std::size_t(k)]);
+    for (Index k = 0; k <= n_; ++k) {
+      xs_[k] = xs_guess[std::size_t(k)];
+      if (Manifold::normalize(xs_[k]) != Status::Success) return fail(Status::InvalidInput);
+    }
+    feasible_ = false;
+    return run();
+  }
+
+  /// \brief Warm start: solve from the controls of the last valid solution (zeros
+  /// before the first Success), e.g. after a new x0 or reference.
+  const Info& solve(const State& x0) { return solve(x0, sol_us_); }
+
+  /// \brief Install a per-iteration callback (nullptr to remove). See print_iteration().
+  void set_callback(Callback cb, void* user = nullptr) noexcept {
+    callback_ = cb;
+    user_ = user;
+  }
+
+  /// \brief Verbose callback printing a Crocoddyl-style iteration table to stdout.
+  static void print_iteration(const Log& l, void*) {
+    if (l.iteration <= 1 && l.accepted) {
+      std::printf("%5s %14s %11s %11s %9s %9s %10s %10s\n", "iter", "cost", "exp.red", "act.red",
+                  "alpha", "lambda", "|Qu|", "gap");
+    }
+    std::printf("%5d %14.8e %11.4e %11.4e %9.3e %9.3e %10.3e %10.3e%s\n", l.iteration,
+                double(l.cost), double(l.expected_reduction), double(l.actual_reduction),
+                double(l.alpha), double(l.lambda), double(l.gradient_norm), double(l.gap_norm),
+                l.accepted ? "" : "  (rejected)");
+  }
+
+  /// \brief States x_0..x_N of the last valid solution (N+1, nx each).
+  const StateTrajectory& states() const noexcept { return sol_xs_; }
+  /// \brief Inputs u_0..u_{N-1} of the last valid solution.
+  const InputTrajectory& inputs() const noexcept { return sol_us_; }
+  /// \brief Feedforward terms k_k of the last valid solution's backward pass (~0 at convergence).
+  const InputTrajectory& feedforward() const noexcept { return sol_k_; }
+  /// \brief Feedback gains K_k (nu x ndx) of the last valid solution: `du = K_k (x (-) x_k)`.
+  const GainTrajectory& feedback_gains() const noexcept { return sol_kk_; }
+  /// \brief States of the last iterate (also after a non-Success solve; may be infeasible).
+  const StateTrajectory& iterate_states() const noexcept { return xs_; }
+  /// \brief Inputs of the last iterate.
+  const InputTrajectory& iterate_inputs() const noexcept { return us_; }
+  /// \brief Info of the last solve.
+  const Info& info() const noexcept { return info_; }
+  /// \brief Problem (mutable: references, weights, bounds, model parameters; re-validated).
+  Problem& problem() noexcept { return problem_; }
+  const Problem& problem() const noexcept { return problem_; }
+  /// \brief Settings (mutable between solves; re-validated).
+  Settings& settings() noexcept { return settings_; }
+  /// \brief Horizon N.
+  Index horizon() const noexcept { return n_; }
+
+  /// \brief Total cost of a state/input trajectory (no dynamics check).
+  Scalar evaluate_cost(const StateTrajectory& xs, const InputTrajectory& us) const {
+    Scalar j(0);
+    for (Index k = 0; k < n_; ++k) j += problem_.cost.stage(k, xs[std::size_t(k)], us[std::size_t(k)]);
+    return j + problem_.cost.terminal(xs[std::size_t(n_)]);
+  }
+
+ private:
+  // ---------------------------------------------------------------- helpers
+  Input clamp(const Input& u) const {
+    return u.cwiseMax(problem_.lower).cwiseMin(problem_.upper);
+  }
+
+  const Info& fail(Status s) {
+    info_ = Info{};
+    info_.status = s;
+    return info_;
+  }
+
+  bool check_inputs(const State& x0, const StateTrajectory* xs, const InputTrajectory& us) {
+    assert(x0.size() == nx_ && Index(us.size()) == n_ && "IlqrSolver::solve: size mismatch");
+    assert((xs == nullptr || Index(xs->size()) == n_ + 1) && "IlqrSolver::solve: size mismatch");
+    bool good = settings_.validate() == Status::Success && problem_.validate(n_) == Status::Success &&
+                all_finite(x0);
+    for (std::size_t k = 0; good && k < us.size(); ++k) good = all_finite(us[k]);
+    if (xs != nullptr)
+      for (std::size_t k = 0; good && k < xs->size(); ++k) good = all_finite((*xs)[k]);
+    if (good) {
+      x0_ = x0;
+      good = Manifold::normalize(x0_) == Status::Success;
+    }
+    if (!good) fail(Status::InvalidInput);
+    return good;
+  }
+
+  void increase_lambda() {
+    const Scalar f = settings_.lambda_factor;
+    delta_ = std::max(delta_ * f, f);
+    lambda_ = std::max(lambda_ * delta_, settings_.lambda_min);
+  }
+  void decrease_lambda() {
+    const Scalar f = settings_.lambda_factor;
+    delta_ = std::min(delta_ / f, Scalar(1) / f);
+    lambda_ *= delta_;
+    if (lambda_ < settings_.lambda_min) lambda_ = Scalar(0);
+  }
+
+  // -------------------------------------------------------------- main loop
+  const Info& run() {
+    info_ = Info{};
+    box_.settings() = settings_.box_qp;
+    for (Index k = 0; k < n_; ++k) k_[k].setZero();
+    lambda_ = settings_.lambda_init;
+    delta_ = Scalar(1);
+    Status status = Status::MaxIterations;
+    if (!linearize()) return fail(Status::NumericalFailure);
+    for (;;) {
+      // Backward pass, regularised until it succeeds.
+      bool ok = false;
+      for (;;) {
+        ++info_.backward_passes;
+        if (backward()) {
+          ok = true;
+          break;
+        }
+        increase_lambda();
+        if (lambda_ > settings_.lambda_max) break;
+      }
+      if (!ok) {
+        status = Status::NotPositiveDefinite;
+        break;
+      }
+      if (!feasible_) expected_from_linear_rollout();
+      info_.expected_reduction = -dv1_;
+      info_.gradient_norm = grad_norm_;
+      if (feasible_ && -dv1_ <= settings_.tolerance * (Scalar(1) + std::abs(cost_))) {
+        status = Status::Success;
+        break;
+      }
+      if (info_.iterations >= settings_.max_iterations) {
+        status = Status::MaxIterations;
+        break;
+      }
+      // Line search on alpha = 1, 1/2, ... >= alpha_min.
+      Log log;
+      log.lambda = lambda_;
+      log.gradient_norm = grad_norm_;
+      log.gap_norm = gap_norm_;
+      log.cost = cost_;
+      bool accepted = false;
+      for (Scalar alpha(1); alpha >= settings_.alpha_min; alpha *= Scalar(0.5)) {
+        const Scalar expected = -(alpha * dv1_ + alpha * alpha * dv2_);
+        log.expected_reduction = expected;
+        Scalar j_try(0);
+        if (!forward(alpha, j_try)) continue;
+        const Scalar actual = cost_ - j_try;
+        if ((expected >= Scalar(0) && actual >= settings_.armijo * expected) ||
+            (!feasible_ && expected < Scalar(0) && actual >= settings_.infeasible_increase * expected)) {
+          accepted = true;
+          log.alpha = alpha;
+          log.actual_reduction = actual;
+          cost_ = j_try;
+          break;
+        }
+      }
+      if (accepted) {
+        std::swap(xs_, xs_try_);
+        std::swap(us_, us_try_);
+        if (!feasible_ && log.alpha == Scalar(1)) feasible_ = true;  // full step closes every gap
+        ++info_.iterations;
+        decrease_lambda();
+        log.iteration = info_.iterations;
+        log.cost = cost_;
+        log.accepted = true;
+        if (callback_ != nullptr) callback_(log, user_);
+        if (!linearize()) {
+          status = Status::NumericalFailure;
+          break;
+        }
+      } else {
+        ++info_.line_search_failures;
+        log.iteration = info_.iterations;
+        if (callback_ != nullptr) callback_(log, user_);
+        increase_lambda();
+        if (lambda_ > settings_.lambda_max) {
+          status = Status::MinStepReached;
+          break;
+        }
+      }
+    }
+    info_.status = status;
+    info_.cost = cost_;
+    info_.gap_norm = gap_norm_;
+    info_.lambda = lambda_;
+    if (status == Status::Success) {
+      for (Index k = 0; k < n_; ++k) {
+        sol_us_[k] = us_[k];
+        sol_k_[k] = k_[k];
+        sol_kk_[k] = kk_[k];
+      }
+      for (Index k = 0; k <= n_; ++k) sol_xs_[k] = xs_[k];
+    }
+    return info_;
+  }
+
+  // ------------------------------------------------------------ linearise
+  // Dynamics Jacobians, gaps (when infeasible), cost and its tangent derivatives.
+  bool linearize() {
+    const Cost& cost = problem_.cost;
+    Scalar j(0);
+    gap_norm_ = Scalar(0);
+    if (!feasible_) {
+      Manifold::difference(xs_[0], x0_, gaps_[0]);
+      gap_norm_ = gaps_[0].template lpNorm<Eigen::Infinity>();
+    }
+    for (Index k = 0; k < n_; ++k) {
+      if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success)
+        return false;
+      if (!feasible_) {
+        Manifold::difference(xs_[k + 1], xnext_, gaps_[k + 1]);
+        gap_norm_ = std::max(gap_norm_, Scalar(gaps_[k + 1].template lpNorm<Eigen::Infinity>()));
+      }
+      j += cost.stage_derivatives(k, xs_[k], us_[k], lx_amb_, lu_[k], lxx_amb_, luu_[k], lux_amb_);
+      to_tangent(xs_[k], lx_[k], lxx_[k], &lux_[k]);
+    }
+    j += cost.terminal_derivatives(xs_[n_], lx_amb_, lxx_amb_);
+    to_tangent(xs_[n_], lx_[n_], lxx_[n_], nullptr);
+    if (!feasible_ && gap_norm_ == Scalar(0)) feasible_ = true;
+    cost_ = j;
+    if (!std::isfinite(j)) return false;
+    for (Index k = 0; k <= n_; ++k)
+      if (!all_finite(lx_[k]) || !all_finite(lxx_[k])) return false;
+    return true;
+  }
+
+  void to_tangent(const State& x, Tangent& lx, TangentMat& lxx, GainMat* lux) {
+    if constexpr (Manifold::is_euclidean) {
+      (void)x;
+      lx = lx_amb_;
+      lxx = lxx_amb_;
+      if (lux != nullptr) *lux = lux_amb_;
+    } else {
+      // Gauss–Newton: the second-order term of the retraction is not included.
+      Manifold::tangent_map(x, t_);
+      lx.noalias() = t_.transpose() * lx_amb_;
+      tmp_xd_.noalias() = lxx_amb_ * t_;
+      lxx.noalias() = t_.transpose() * tmp_xd_;
+      if (lux != nullptr) lux->noalias() = lux_amb_ * t_;
+    }
+  }
+
+  // --------------------------------------------------------- backward pass
+  bool backward() {
+    vx_[n_] = lx_[n_];
+    vxx_[n_] = lxx_[n_];
+    dv1_ = Scalar(0);
+    dv2_ = Scalar(0);
+    grad_norm_ = Scalar(0);
+    const bool bounded = problem_.bounded();
+    for (Index k = n_ - 1; k >= 0; --k) {
+      const TangentMat& a = a_[k];
+      const TangentInputMat& b = b_[k];
+      const TangentMat& vxx = vxx_[k + 1];
+      vplus_ = vx_[k + 1];
+      if (!feasible_) vplus_.noalias() += vxx * gaps_[k + 1];
+      qx_ = lx_[k];
+      qx_.noalias() += a.transpose() * vplus_;
+      qu_ = lu_[k];
+      qu_.noalias() += b.transpose() * vplus_;
+      va_.noalias() = vxx * a;
+      vb_.noalias() = vxx * b;
+      qxx_ = lxx_[k];
+      qxx_.noalias() += a.transpose() * va_;
+      quu_ = luu_[k];
+      quu_.noalias() += b.transpose() * vb_;
+      qux_ = lux_[k];
+      qux_.noalias() += b.transpose() * va_;
+      quu_r_ = quu_;
+      qux_r_ = qux_;
+      if (lambda_ > Scalar(0)) {
+        if (settings_.regularization == RegularizationMode::ControlHessian) {
+          quu_r_.diagonal().array() += lambda_;
+        } else {
+          quu_r_.noalias() += lambda_ * (b.transpose() * b);
+          qux_r_.noalias() += lambda_ * (b.transpose() * a);
+        }
+      }
+      Input& kf = k_[k];
+      GainMat& kb = kk_[k];
+      if (bounded) {
+        lbk_ = problem_.lower - us_[k];
+        ubk_ = problem_.upper - us_[k];
+        const BoxQpInfo<Scalar>& bi = box_.solve(quu_r_, qu_, lbk_, ubk_, kf);
+        if (int(bi.result) < 1) return false;  // not PD, no descent, invalid
+        kf = box_.solution();
+        kb.setZero();
+        const Index nf = box_.free_count();
+        if (nf > 0) {
+          for (Index i = 0; i < nf; ++i) kb.row(i) = -qux_r_.row(box_.free_index(i));
+          box_.solve_free_in_place(kb.topRows(nf));
+          // scatter rows (free indices are increasing, so go from the last one down)
+          for (Index i = nf - 1; i >= 0; --i) {
+            const Index r = box_.free_index(i);
+            if (r != i) {
+              kb.row(r) = kb.row(i);
+              kb.row(i).setZero();
+            }
+          }
+        }
+        // projected gradient: clamped inputs with the gradient pushing outward count 0
+        for (Index i = 0; i < nu_; ++i) {
+          const Scalar u = us_[k](i), g = qu_(i);
+          const bool at_bound = (u == problem_.lower(i) && g > Scalar(0)) ||
+                                (u == problem_.upper(i) && g < Scalar(0));
+          if (!at_bound) grad_norm_ = std::max(grad_norm_, Scalar(std::abs(g)));
+        }
+      } else {
+        if (chol_.compute(quu_r_) != Status::Success) return false;
+        kf = -qu_;
+        chol_.solve_in_place(kf);
+        kb = -qux_r_;
+        chol_.solve_in_place(kb);
+        grad_norm_ = std::max(grad_norm_, Scalar(qu_.template lpNorm<Eigen::Infinity>()));
+      }
+      // V update consistent with (k, K), unregularised Q's.
+      quk_.noalias() = quu_ * kf;
+      du_ = quk_ + qu_;
+      Tangent& vx = vx_[k];
+      vx = qx_;
+      vx.noalias() += kb.transpose() * du_;
+      vx.noalias() += qux_.transpose() * kf;
+      TangentMat& v2 = vxx_[k];
+      tmp_dd_.noalias() = kb.transpose() * qux_;
+      v2 = qxx_ + tmp_dd_ + tmp_dd_.transpose();
+      qux_r_.noalias() = quu_ * kb;  // reuse as Q_uu K
+      v2.noalias() += kb.transpose() * qux_r_;
+      symmetrize(v2);
+      dv1_ += kf.dot(qu_);
+      dv2_ += Scalar(0.5) * kf.dot(quk_);
+    }
+    return std::isfinite(dv1_) && std::isfinite(dv2_);
+  }
+
+  // Infeasible iterate: dV1, dV2 of the affine model by one linear rollout at alpha = 1
+  // (the model's trajectory is linear in alpha, so dJ(alpha) = alpha dV1 + alpha^2 dV2).
+  void expected_from_linear_rollout() {
+    Scalar d1(0), d2(0);
+    dx_ = gaps_[0];
+    for (Index k = 0; k < n_; ++k) {
+      du_ = k_[k];
+      du_.noalias() += kk_[k] * dx_;
+      d1 += lx_[k].dot(dx_) + lu_[k].dot(du_);
+      vplus_.noalias() = lxx_[k] * dx_;
+      quk_.noalias() = luu_[k] * du_;
+      qu_.noalias() = lux_[k] * dx_;
+      d2 += dx_.dot(vplus_) + du_.dot(quk_) + Scalar(2) * du_.dot(qu_);
+      dxn_ = gaps_[k + 1];
+      dxn_.noalias() += a_[k] * dx_;
+      dxn_.noalias() += b_[k] * du_;
+      dx_ = dxn_;
+    }
+    vplus_.noalias() = lxx_[n_] * dx_;
+    d1 += lx_[n_].dot(dx_);
+    d2 += dx_.dot(vplus_);
+    dv1_ = d1;
+    dv2_ = Scalar(0.5) * d2;
+  }
+
+  // ---------------------------------------------------------- forward pass
+  bool forward(Scalar alpha, Scalar& j_out) {
+    const Cost& cost = problem_.cost;
+    if (feasible_ || alpha == Scalar(1)) {
+      xs_try_[0] = x0_;
+    } else {
+      dx_ = alpha * gaps_[0];
+      Manifold::integrate(xs_[0], dx_, xs_try_[0]);
+    }
+    Scalar j(0);
+    for (Index k = 0; k < n_; ++k) {
+      Manifold::difference(xs_[k], xs_try_[k], dx_);
+      Input& u = us_try_[k];
+      u = us_[k] + alpha * k_[k];
+      u.noalias() += kk_[k] * dx_;
+      u = u.cwiseMax(problem_.lower).cwiseMin(problem_.upper);
+      j += cost.stage(k, xs_try_[k], u);
+      if (problem_.integrator.step(xs_try_[k], u, xnext_) != Status::Success) return false;
+      if (feasible_ || alpha == Scalar(1)) {
+        xs_try_[k + 1] = xnext_;  // full step: the nonlinear rollout closes every gap
+      } else {
+        dx_ = (alpha - Scalar(1)) * gaps_[k + 1];
+        Manifold::integrate(xnext_, dx_, xs_try_[k + 1]);
+      }
+    }
+    j += cost.terminal(xs_try_[n_]);
+    j_out = j;
+    return std::isfinite(j);
+  }
+
+  Problem problem_;
+  Settings settings_;
+  Index n_, nx_, ndx_, nu_;
+  // iterate and trial
+  StateTrajectory xs_, xs_try_, sol_xs_;
+  InputTrajectory us_, us_try_, sol_us_;
+  std::vector<Tangent> gaps_;
+  std::vector<TangentMat> a_;
+  std::vector<TangentInputMat> b_;
+  std::vector<Tangent> lx_;
+  std::vector<TangentMat> lxx_;
+  InputTrajectory lu_;
+  std::vector<InputMat> luu_;
+  GainTrajectory lux_;
+  InputTrajectory k_, sol_k_;
+  GainTrajectory kk_, sol_kk_;
+  std::vector<Tangent> vx_;
+  std::vector<TangentMat> vxx_;
+  // workspace
+  State x0_, xnext_, lx_amb_;
+  SqMat<Scalar, NX> lxx_amb_;
+  Mat<Scalar, NU, NX> lux_amb_;
+  Mat<Scalar, NX, NDX> t_, tmp_xd_;
+  Tangent vplus_, qx_, dx_, dxn_;
+  TangentMat va_, qxx_, tmp_dd_;
+  TangentInputMat vb_;
+  Input qu_, quk_, lbk_, ubk_, du_;
+  InputMat quu_, quu_r_;
+  GainMat qux_, qux_r_;
+  BoxQp<Scalar, NU> box_;
+  Cholesky<Scalar, NU> chol_;
+  // iteration state
+  Scalar cost_ = Scalar(0), dv1_ = Scalar(0), dv2_ = Scalar(0), grad_norm_ = Scalar(0);
+  Scalar gap_norm_ = Scalar(0), lambda_ = Scalar(0), delta_ = Scalar(1);
+  bool feasible_ = true;
+  Info info_;
+  Callback callback_ = nullptr;
+  void* user_ = nullptr;
+};
+
+/// \brief One-off iLQR / box-DDP solve (constructs a solver, so it allocates).
+/// \param[in]  problem  the problem
+/// \param[in]  x0       initial state (nx)
+/// \param[in]  us_guess N inputs; the horizon is `us_guess.size()`
+/// \param[out] xs       states of the solution (N+1), written only on Success
+/// \param[out] us       inputs of the solution (N), written only on Success
+/// \param[in]  settings solver settings
+/// \return the solver's info (status as IlqrSolver::solve)
+template <typename Problem>
+IlqrInfo<typename Problem::Scalar> solve_ilqr(
+    const Problem& problem, const typename IlqrSolver<Problem>::State& x0,
+    const typename IlqrSolver<Problem>::InputTrajectory& us_guess,
+    typename IlqrSolver<Problem>::StateTrajectory& xs,
+    typename IlqrSolver<Problem>::InputTrajectory& us,
+    const IlqrSettings<typename Problem::Scalar>& settings = {}) {
+  IlqrSolver<Problem> solver(problem, settings, Index(us_guess.size()));
+  const IlqrInfo<typename Problem::Scalar> info = solver.solve(x0, us_guess);
+  if (info.status == Status::Success) {
+    xs = solver.states();
+    us = solver.inputs();
+  }
+  return info;
+}
+
+}  // namespace rtoc
