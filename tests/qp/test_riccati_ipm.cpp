@@ -471,4 +471,314 @@ TEST(RiccatiIpmConstrained, FreeInitialStateWithItsOwnBounds) {
   EXPECT_GT(ric.lam_upper(0).head(2).maxCoeff(), 1e-3);
 }
 
+
+// ---------------------------------------------------------------------------------------
+// Infeasibility and soft constraints on x_{k+1} = x_k + u_k, |u| <= 1, x_0 = 0, N = 3:
+// the reachable set of x_3 is [-3, 3].
+
+using Scalar1 = rtoc::OcpQp<double, 1, 1, 0, 3>;
+Scalar1 integrator_chain(double terminal_lb) {
+  Scalar1 qp;
+  for (Index k = 0; k <= 3; ++k) {
+    qp[k].A(0, 0) = 1;
+    qp[k].B(0, 0) = 1;
+    qp[k].R(0, 0) = 1e-2;
+    qp[k].lbu(0) = -1;
+    qp[k].ubu(0) = 1;
+  }
+  qp[3].lbx(0) = terminal_lb;
+  qp.x0(0) = 0;
+  return qp;
+}
+
+TEST(RiccatiIpmInfeasible, UnreachableTerminalBoundIsReportedQuickly) {
+  const Scalar1 qp = integrator_chain(5.0);
+  rtoc::RiccatiIpm<double, 1, 1, 0, 3> solver;
+  const auto& info = solver.solve(qp);
+  EXPECT_EQ(info.status, Status::Infeasible) << rtoc::to_string(info.status);
+  // "Quickly": a Farkas certificate, not the iteration cap (50).
+  EXPECT_LE(info.iterations, 25);
+  EXPECT_FALSE(solver.has_solution());
+}
+
+TEST(RiccatiIpmInfeasible, ContradictoryGeneralRowsAreReported) {
+  // Two general rows on u_0: u_0 >= 1 and -u_0 >= 0 (u_0 <= 0), random otherwise-feasible data.
+  std::mt19937 gen(7);
+  DynQp qp(5, 2, 1, 2);
+  fill_random(qp, gen);
+  for (Index k = 0; k <= 5; ++k) {
+    qp[k].C.setZero();
+    qp[k].D.setZero();
+  }
+  qp[0].D << 1, -1;
+  qp[0].lg << 1, 0;
+  DynIpm solver({}, 5, 2, 1, 2);
+  const auto& info = solver.solve(qp);
+  EXPECT_EQ(info.status, Status::Infeasible) << rtoc::to_string(info.status);
+  EXPECT_LE(info.iterations, 25);
+  // Feasible once the rows agree (u_0 >= 1, u_0 <= 2): the detector must not fire.
+  qp[0].lg << 1, -2;
+  EXPECT_EQ(solver.solve(qp).status, Status::Success);
+}
+
+TEST(RiccatiIpmSoft, SoftTerminalBoundRestoresFeasibilityWithTheExpectedSlack) {
+  // Soft x_3 >= 5 with zl = 1, Zl = 1. The penalty's marginal cost zl + Zl s >= 1 exceeds
+  // the input cost's 1e-2 |u| <= 1e-2, so all inputs saturate at +1: x_3 = 3, s = 2, and the
+  // terminal multiplier equals the penalty's slope zl + Zl s = 3.
+  Scalar1 qp = integrator_chain(5.0);
+  qp[3].zl(0) = 1;
+  qp[3].Zl(0) = 1;
+  rtoc::RiccatiIpm<double, 1, 1, 0, 3> solver(tight());
+  const auto& info = solver.solve(qp);
+  ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+  // 1e-8: closed form against an IPM run to 1e-11/1e-13 tolerances.
+  EXPECT_NEAR(solver.x(3)(0), 3.0, 1e-8);
+  EXPECT_NEAR(solver.slack_lower(3)(0), 2.0, 1e-8);
+  EXPECT_NEAR(solver.lam_lower(3)(0), 3.0, 1e-8);
+  for (Index k = 0; k < 3; ++k) EXPECT_NEAR(solver.u(k)(0), 1.0, 1e-8);
+  // objective: 3 * 0.5e-2 + zl s + 0.5 Zl s^2 = 0.015 + 2 + 2
+  EXPECT_NEAR(info.objective, 4.015, 1e-8);
+}
+
+TEST(RiccatiIpmSoft, ExactL1PenaltyLeavesAFeasibleConstraintSatisfied) {
+  // x_3 >= 2.5 is reachable; with an L1 weight (10) above the hard multiplier the soft
+  // problem has the hard solution and zero slack. Reference: the same problem hard.
+  Scalar1 qp = integrator_chain(2.5);
+  rtoc::RiccatiIpm<double, 1, 1, 0, 3> hard(tight()), soft(tight());
+  ASSERT_EQ(hard.solve(qp).status, Status::Success);
+  qp[3].zl(0) = 10;
+  ASSERT_EQ(soft.solve(qp).status, Status::Success);
+  EXPECT_LT(hard.lam_lower(3)(0), 10);
+  // 1e-8: slack and solution agree to the IPM's accuracy.
+  EXPECT_NEAR(soft.slack_lower(3)(0), 0.0, 1e-8);
+  EXPECT_LE(max_diff_solvers(hard, soft), 1e-8);
+}
+
+// ---------------------------------------------------------------------------------------
+// Rejected inputs: each gives InvalidInput (or its own status) and keeps the previous solution.
+
+struct Kept {
+  std::vector<VecX> x, u;
+};
+template <class Solver>
+Kept snapshot(const Solver& s) {
+  Kept k;
+  for (Index i = 0; i <= s.horizon(); ++i) k.x.push_back(s.x(i));
+  for (Index i = 0; i < s.horizon(); ++i) k.u.push_back(s.u(i));
+  return k;
+}
+template <class Solver>
+bool unchanged(const Solver& s, const Kept& k) {
+  for (Index i = 0; i <= s.horizon(); ++i)
+    if (!(VecX(s.x(i)).array() == k.x[size_t(i)].array()).all()) return false;
+  for (Index i = 0; i < s.horizon(); ++i)
+    if (!(VecX(s.u(i)).array() == k.u[size_t(i)].array()).all()) return false;
+  return true;
+}
+
+class RiccatiIpmRejects : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::mt19937 gen(8);
+    fill_random(qp, gen);
+    add_feasible_bounds(qp, gen);
+    ASSERT_EQ(solver.solve(qp).status, Status::Success);
+    kept = snapshot(solver);
+  }
+  void expect_status(const DynQp& bad, Status expected) {
+    EXPECT_EQ(solver.solve(bad).status, expected);
+    EXPECT_TRUE(unchanged(solver, kept));
+    EXPECT_EQ(solver.solve(qp).status, Status::Success);  // recovers on good data
+  }
+  DynQp qp{6, 3, 2, 1};
+  DynIpm solver{{}, 6, 3, 2, 1};
+  Kept kept;
+};
+
+TEST_F(RiccatiIpmRejects, NanInDynamics) {
+  DynQp bad = qp;
+  bad[2].A(1, 1) = std::numeric_limits<double>::quiet_NaN();
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, InfInGradient) {
+  DynQp bad = qp;
+  bad[6].q(0) = kInf;
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, NanInBound) {
+  DynQp bad = qp;
+  bad[1].ubu(0) = std::numeric_limits<double>::quiet_NaN();
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, LowerBoundAboveUpperBound) {
+  DynQp bad = qp;
+  bad[3].lbx(2) = bad[3].ubx(2) + 1e-9;
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, LowerBoundPlusInfinity) {
+  DynQp bad = qp;
+  bad[2].lg(0) = kInf;
+  bad[2].ug(0) = kInf;
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, AsymmetricWeight) {
+  DynQp bad = qp;
+  bad[1].Q(0, 1) += 1e-3;
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, NegativeSoftPenalty) {
+  DynQp bad = qp;
+  bad[1].Zu(0) = -1;
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, NonFiniteFixedInitialState) {
+  DynQp bad = qp;
+  bad.x0(1) = std::numeric_limits<double>::quiet_NaN();
+  expect_status(bad, Status::InvalidInput);
+}
+TEST_F(RiccatiIpmRejects, BadSettings) {
+  solver.settings().fraction_to_boundary = 1.0;
+  EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
+  EXPECT_TRUE(unchanged(solver, kept));
+  solver.settings() = {};
+  solver.settings().max_iterations = 0;
+  EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
+  solver.settings() = {};
+  solver.settings().mu0 = -1;
+  EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
+  EXPECT_TRUE(unchanged(solver, kept));
+}
+TEST_F(RiccatiIpmRejects, IndefiniteInputWeightIsNotPositiveDefinite) {
+  // R_k = -10 I makes the reduced Hessian indefinite (no bound is far enough to fix it with
+  // W terms of size lam/t ~ 1 at the cold start): the Riccati Cholesky reports it.
+  DynQp bad = qp;
+  for (Index k = 0; k < 6; ++k) {
+    bad[k].R = -10 * MatX::Identity(2, 2);
+    bad[k].S.setZero();
+  }
+  expect_status(bad, Status::NotPositiveDefinite);
+}
+TEST_F(RiccatiIpmRejects, IterationCapKeepsPreviousSolution) {
+  DynQp other = qp;
+  other.x0 *= -1;
+  solver.settings().max_iterations = 2;
+  EXPECT_EQ(solver.solve(other).status, Status::MaxIterations);
+  EXPECT_EQ(solver.info().iterations, 2);
+  EXPECT_TRUE(unchanged(solver, kept));
+}
+
+// ---------------------------------------------------------------------------------------
+// Allocation, scalar types, sizes, warm start.
+
+template <class Qp>
+void cartpole_like(Qp& qp) {
+  // Linearised cart-pole at upright, forward Euler, dt = 0.02 (well scaled, float friendly).
+  const double dt = 0.02;
+  for (Index k = 0; k <= qp.horizon(); ++k) {
+    auto& s = qp[k];
+    s.A.setIdentity();
+    s.A(0, 2) = dt;
+    s.A(1, 3) = dt;
+    s.A(2, 1) = -0.981 * dt;
+    s.A(3, 1) = 21.582 * dt;
+    s.B.setZero();
+    s.B(2, 0) = dt;
+    s.B(3, 0) = -2 * dt;
+    s.Q.setIdentity();
+    s.Q(0, 0) = s.Q(1, 1) = 10;
+    s.R.setConstant(0.1);
+    s.lbu.setConstant(-3);
+    s.ubu.setConstant(3);
+    s.lbx(0) = -0.5;
+    s.ubx(0) = 0.5;
+  }
+  qp.x0.setZero();
+  qp.x0(1) = 0.3;
+}
+
+TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {
+  rtoc::OcpQp<double, 4, 1, 0, 30> fq;
+  cartpole_like(fq);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> fs;
+  DynQp dq(30, 4, 1, 0);
+  cartpole_like(dq);
+  DynIpm ds({}, 30, 4, 1, 0);
+  {
+    rtoc::testing::AllocationScope scope;
+    const Status a = fs.solve(fq).status;
+    const Status b = ds.solve(dq).status;
+    fs.shift();
+    ds.shift();
+    EXPECT_EQ(scope.allocations(), 0u);
+    EXPECT_EQ(a, Status::Success);
+    EXPECT_EQ(b, Status::Success);
+  }
+  // Rejected input and warm start paths allocate nothing either.
+  dq[3].A(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  ds.settings().warm_start = rtoc::OcpQpWarmStart::PrimalDual;
+  {
+    rtoc::testing::AllocationScope scope;
+    EXPECT_EQ(ds.solve(dq).status, Status::InvalidInput);
+    fs.settings().warm_start = rtoc::OcpQpWarmStart::PrimalDual;
+    EXPECT_EQ(fs.solve(fq).status, Status::Success);
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+}
+
+TEST(RiccatiIpmSizes, FixedAndDynamicGiveTheSameSolution) {
+  rtoc::OcpQp<double, 4, 1, 0, 30> fq;
+  cartpole_like(fq);
+  DynQp dq(30, 4, 1, 0);
+  cartpole_like(dq);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> fs;
+  DynIpm ds({}, 30, 4, 1, 0);
+  const auto& fi = fs.solve(fq);
+  const auto& di = ds.solve(dq);
+  ASSERT_EQ(fi.status, Status::Success);
+  ASSERT_EQ(di.status, Status::Success);
+  EXPECT_EQ(fi.iterations, di.iterations);
+  // Same algorithm; only Eigen's kernel choice (fixed vs dynamic products) may reorder sums,
+  // so the results agree to a few ulps of the O(1) solution.
+  EXPECT_LE(max_diff_solvers(fs, ds, true), 1e-12);
+  EXPECT_GT(fi.iterations, 2);  // the bounds are active: a real IPM run, not one step
+}
+
+TEST(RiccatiIpmFloat, WellScaledProblemMatchesDouble) {
+  rtoc::OcpQp<float, 4, 1, 0, 30> fq;
+  cartpole_like(fq);
+  rtoc::OcpQp<double, 4, 1, 0, 30> dq;
+  cartpole_like(dq);
+  rtoc::OcpQpIpmSettings<float> fset;
+  // 1e-5 relative tolerances: ~100 float epsilons, what single precision can certify.
+  fset.tol_stationarity = fset.tol_equality = fset.tol_inequality = fset.tol_complementarity = 1e-5f;
+  rtoc::RiccatiIpm<float, 4, 1, 0, 30> fs(fset);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> ds;
+  ASSERT_EQ(fs.solve(fq).status, Status::Success);
+  ASSERT_EQ(ds.solve(dq).status, Status::Success);
+  double e = 0;
+  for (Index k = 0; k < 30; ++k) {
+    e = std::max(e, (fs.x(k).cast<double>() - ds.x(k)).lpNorm<Eigen::Infinity>());
+    e = std::max(e, (fs.u(k).cast<double>() - ds.u(k)).lpNorm<Eigen::Infinity>());
+  }
+  // 1e-3: float round-off (6e-8) amplified by the KKT conditioning (~1e3) plus the 1e-5 stop.
+  EXPECT_LE(e, 1e-3);
+}
+
+TEST(RiccatiIpmWarmStart, PrimalDualWarmStartFromTheSolutionConvergesFasterToTheSameSolution) {
+  DynQp qp(30, 4, 1, 0);
+  cartpole_like(qp);
+  DynIpm cold(tight(), 30, 4, 1, 0), warm(tight(), 30, 4, 1, 0);
+  ASSERT_EQ(cold.solve(qp).status, Status::Success);
+  ASSERT_EQ(warm.solve(qp).status, Status::Success);
+  warm.settings().warm_start = rtoc::OcpQpWarmStart::PrimalDual;
+  qp.x0(1) = 0.29;  // a nearby problem, as in a receding-horizon loop
+  const int it_cold = cold.solve(qp).iterations;
+  const auto& wi = warm.solve(qp);
+  ASSERT_EQ(wi.status, Status::Success);
+  EXPECT_LT(wi.iterations, it_cold);
+  if (std::getenv("RTOC_QP_VERBOSE")) std::printf("cold %d warm %d diff %.2e\n", it_cold, wi.iterations, max_diff_solvers(cold, warm));
+  // Both converge to the same (unique) solution; 1e-8 as in the cross-solver tests.
+  EXPECT_LE(max_diff_solvers(cold, warm), 1e-8);
+}
+
 }  // namespace

@@ -757,14 +757,20 @@ class OcpQpIpm {
     }
   }
 
-  Scalar objective(const Qp& qp) const {
+  Scalar objective(const Qp& qp) {
     Scalar f = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
-      f += Scalar(0.5) * z.x.dot(s.Q * z.x) + s.q.dot(z.x);
-      if (k < n_) f += Scalar(0.5) * z.u.dot(s.R * z.u) + z.u.dot(s.S * z.x) + s.r.dot(z.u);
-      const Work& w = work_[idx(k)];
+      Work& w = work_[idx(k)];
+      w.hx.noalias() = s.Q * z.x;  // scratch (no temporaries: Dynamic sizes must not allocate)
+      f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
+      if (k < n_) {
+        w.hu.noalias() = s.R * z.u;
+        f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
+        w.hu.noalias() = s.S * z.x;
+        f += z.u.dot(w.hu);
+      }
       f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l.cwiseAbs2())).dot(w.msl) +
            (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u.cwiseAbs2())).dot(w.msu);
     }
