@@ -63,8 +63,10 @@ void jacobian_product(const Model&, const A& fx, const X& m, X& out) {
   }
 }
 
-/// Shared state and the tangent-space mapping of the explicit integrators.
-template <typename Model>
+/// Shared state, public step interface and tangent-space mapping of the explicit
+/// integrators. `Derived::compute(x, u, with_jacobians)` fills `xn_` (and `fx_`,
+/// `fu_` when asked) and returns `finish(with_jacobians)`.
+template <typename Model, typename Derived>
 class IntegratorBase {
   static_assert(is_model_v<Model>, "rtoc integrators need a type satisfying the model concept");
 
@@ -112,7 +114,43 @@ class IntegratorBase {
   Index tangent_dim() const noexcept { return ndx_; }
   Index input_dim() const noexcept { return nu_; }
 
+  /// \brief `x_next = F(x, u)`.
+  /// \param[in]  x      state (nx), finite, on the manifold
+  /// \param[in]  u      input (nu), finite
+  /// \param[out] x_next next state (nx); written only on Success
+  /// \return Success or NumericalFailure
+  Status step(const State& x, const Input& u, State& x_next) {
+    const Status s = derived().compute(x, u, false);
+    if (s == Status::Success) x_next = xn_;
+    return s;
+  }
+
+  /// \brief `x_next = F(x, u)` with ambient Jacobians `fx = dF/dx` (nx x nx), `fu = dF/du` (nx x nu).
+  Status step(const State& x, const Input& u, State& x_next, StateJacobian& fx, InputJacobian& fu) {
+    const Status s = derived().compute(x, u, true);
+    if (s == Status::Success) {
+      x_next = xn_;
+      fx = fx_;
+      fu = fu_;
+    }
+    return s;
+  }
+
+  /// \brief `x_next = F(x, u)` with tangent-space Jacobians `a` (ndx x ndx), `b` (ndx x nu):
+  /// `F(x ⊕ dx, u + du) ⊖ F(x, u) = a dx + b du + O(|dx|^2 + |du|^2)`.
+  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
+                      TangentInputJacobian& b) {
+    const Status s = derived().compute(x, u, true);
+    if (s == Status::Success) {
+      Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
+      x_next = xn_;
+    }
+    return s;
+  }
+
  protected:
+  Derived& derived() noexcept { return static_cast<Derived&>(*this); }
+
   /// Project the ambient result onto the manifold and chain dN/dx into fx_, fu_.
   Status finish(bool with_jacobians) {
     if (!all_finite(xn_)) return Status::NumericalFailure;
@@ -125,11 +163,6 @@ class IntegratorBase {
     }
     if (with_jacobians && (!all_finite(fx_) || !all_finite(fu_))) return Status::NumericalFailure;
     return Status::Success;
-  }
-
-  /// Tangent Jacobians from the ambient ones held in fx_, fu_ (x: start, xn_: end).
-  void to_tangent(const State& x, TangentJacobian& a, TangentInputJacobian& b) {
-    Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
   }
 
   Model model_;
@@ -145,8 +178,9 @@ class IntegratorBase {
 /// \brief Classical Runge–Kutta 4 step with exact sensitivities (see file comment).
 /// \tparam Model a type satisfying the model concept (core/dynamics.hpp)
 template <typename Model>
-class Rk4 : public detail::IntegratorBase<Model> {
-  using Base = detail::IntegratorBase<Model>;
+class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
+  using Base = detail::IntegratorBase<Model, Rk4<Model>>;
+  friend Base;
 
  public:
   using typename Base::InputJacobian;
@@ -180,54 +214,21 @@ class Rk4 : public detail::IntegratorBase<Model> {
     }
   }
 
-  /// \brief `x_next = F(x, u)`.
-  /// \param[in]  x      state (nx), finite, on the manifold
-  /// \param[in]  u      input (nu), finite
-  /// \param[out] x_next next state (nx); written only on Success
-  /// \return Success or NumericalFailure
-  Status step(const State& x, const Input& u, State& x_next) {
-    const Scalar h = this->dt_;
-    const Model& m = this->model_;
-    m.f(x, u, k1_);
-    xs_ = x + (h / 2) * k1_;
-    m.f(xs_, u, k2_);
-    xs_ = x + (h / 2) * k2_;
-    m.f(xs_, u, k3_);
-    xs_ = x + h * k3_;
-    m.f(xs_, u, k4_);
-    this->xn_ = x + (h / 6) * (k1_ + Scalar(2) * k2_ + Scalar(2) * k3_ + k4_);
-    const Status s = this->finish(false);
-    if (s == Status::Success) x_next = this->xn_;
-    return s;
-  }
-
-  /// \brief `x_next = F(x, u)` with ambient Jacobians `fx = dF/dx` (nx x nx), `fu = dF/du` (nx x nu).
-  Status step(const State& x, const Input& u, State& x_next, StateJacobian& fx, InputJacobian& fu) {
-    const Status s = step_with_jacobians(x, u);
-    if (s == Status::Success) {
-      x_next = this->xn_;
-      fx = this->fx_;
-      fu = this->fu_;
-    }
-    return s;
-  }
-
-  /// \brief `x_next = F(x, u)` with tangent-space Jacobians `a` (ndx x ndx), `b` (ndx x nu):
-  /// `F(x ⊕ dx, u + du) ⊖ F(x, u) = a dx + b du + O(|dx|^2 + |du|^2)`.
-  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
-                      TangentInputJacobian& b) {
-    const Status s = step_with_jacobians(x, u);
-    if (s == Status::Success) {
-      this->to_tangent(x, a, b);
-      x_next = this->xn_;
-    }
-    return s;
-  }
-
  private:
-  Status step_with_jacobians(const State& x, const Input& u) {
+  Status compute(const State& x, const Input& u, bool with_jacobians) {
     const Scalar h = this->dt_;
     const Model& m = this->model_;
+    if (!with_jacobians) {
+      m.f(x, u, k1_);
+      xs_ = x + (h / 2) * k1_;
+      m.f(xs_, u, k2_);
+      xs_ = x + (h / 2) * k2_;
+      m.f(xs_, u, k3_);
+      xs_ = x + h * k3_;
+      m.f(xs_, u, k4_);
+      this->xn_ = x + (h / 6) * (k1_ + Scalar(2) * k2_ + Scalar(2) * k3_ + k4_);
+      return this->finish(false);
+    }
     auto& fx = this->fx_;
     auto& fu = this->fu_;
     // Stage 1
@@ -270,8 +271,9 @@ class Rk4 : public detail::IntegratorBase<Model> {
 /// \brief Explicit Euler step `x+ = x + dt f(x, u)`, `F_x = I + dt A`, `F_u = dt B`
 /// (same interface as Rk4; a first-order reference and a cheap option).
 template <typename Model>
-class Euler : public detail::IntegratorBase<Model> {
-  using Base = detail::IntegratorBase<Model>;
+class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
+  using Base = detail::IntegratorBase<Model, Euler<Model>>;
+  friend Base;
 
  public:
   using typename Base::InputJacobian;
@@ -284,46 +286,17 @@ class Euler : public detail::IntegratorBase<Model> {
 
   Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) { k_.setZero(); }
 
-  /// \brief `x_next = x + dt f(x, u)`; Success or NumericalFailure.
-  Status step(const State& x, const Input& u, State& x_next) {
-    this->model_.f(x, u, k_);
-    this->xn_ = x + this->dt_ * k_;
-    const Status s = this->finish(false);
-    if (s == Status::Success) x_next = this->xn_;
-    return s;
-  }
-
-  /// \brief Step with ambient Jacobians.
-  Status step(const State& x, const Input& u, State& x_next, StateJacobian& fx, InputJacobian& fu) {
-    const Status s = step_with_jacobians(x, u);
-    if (s == Status::Success) {
-      x_next = this->xn_;
-      fx = this->fx_;
-      fu = this->fu_;
-    }
-    return s;
-  }
-
-  /// \brief Step with tangent-space Jacobians (see Rk4::step_tangent).
-  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
-                      TangentInputJacobian& b) {
-    const Status s = step_with_jacobians(x, u);
-    if (s == Status::Success) {
-      this->to_tangent(x, a, b);
-      x_next = this->xn_;
-    }
-    return s;
-  }
-
  private:
-  Status step_with_jacobians(const State& x, const Input& u) {
+  Status compute(const State& x, const Input& u, bool with_jacobians) {
     this->model_.f(x, u, k_);
-    this->model_.jacobians(x, u, this->fx_, this->fu_);
-    this->fx_ *= this->dt_;
-    this->fx_.diagonal().array() += Scalar(1);
-    this->fu_ *= this->dt_;
+    if (with_jacobians) {
+      this->model_.jacobians(x, u, this->fx_, this->fu_);
+      this->fx_ *= this->dt_;
+      this->fx_.diagonal().array() += Scalar(1);
+      this->fu_ *= this->dt_;
+    }
     this->xn_ = x + this->dt_ * k_;
-    return this->finish(true);
+    return this->finish(with_jacobians);
   }
 
   State k_;
