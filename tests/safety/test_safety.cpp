@@ -236,6 +236,11 @@ TEST(Cbf, Validate) {
   c.relative_degree = 2;
   c.alpha2.gain = 0;
   EXPECT_EQ(c.validate(), Status::InvalidInput);
+  c.alpha2.gain = 1;
+  c.margin = -0.1;
+  EXPECT_EQ(c.validate(), Status::InvalidInput);
+  c.margin = kNaN;
+  EXPECT_EQ(c.validate(), Status::InvalidInput);
 }
 
 // ---------------------------------------------------------------- filter, static cases
@@ -592,7 +597,16 @@ TEST(SafetySimulation, AdaptiveCruiseKeepsHeadway) {
   const Acc acc;
   using F = rtoc::CbfQpFilter<rtoc::ControlAffine<Acc>, 1>;
   F f{rtoc::ControlAffine<Acc>(acc)};
-  ASSERT_EQ(f.add_cbf({acc.make_barrier(), 1, rtoc::ClassK<double>::linear(1.0)}), Status::Success);
+  // Sampled-data margin (Cbf::margin): with u held over dt = 0.01 s the barrier's
+  // second derivative obeys |d2h/dt2| <= |vdot| (1 + |vdot|/(c_d g)) + |vddot| (T + |v0 - v|/(c_d g))
+  // <= 3.1 * 2.06 + 0.04 * 7.3 < 6.7 on this state range (|vdot| <= c_d g + F_r/m,
+  // |vddot| = |F_r'(v) vdot| / m); sigma = dt M / 2 makes {h >= 0} invariant for the
+  // sampled loop. Without it the loop converges to h = 0 from below by O(dt^2)
+  // (zero dynamics slower than alpha), which the 10,000-state run exposed.
+  const double dt = 1e-2;
+  rtoc::Cbf<double, 2> cbf{acc.make_barrier(), 1, rtoc::ClassK<double>::linear(1.0)};
+  cbf.margin = 0.5 * dt * 6.7;
+  ASSERT_EQ(f.add_cbf(cbf), Status::Success);
   ASSERT_EQ(f.set_input_bounds(acc.u_min(), acc.u_max()), Status::Success);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(0, 1);
@@ -614,7 +628,7 @@ TEST(SafetySimulation, AdaptiveCruiseKeepsHeadway) {
       min_headway = std::min(min_headway, x(1) - acc.headway * x(0));
       return acc.barrier(x, grad, hess);
     };
-    simulate(acc, f, x0, 1e-2, 2, 2000, nominal, h, st);
+    simulate(acc, f, x0, dt, 2, 2000, nominal, h, st);
   }
   EXPECT_GE(st.min_h, -1e-9);
   EXPECT_GE(min_headway, -1e-9);  // h >= 0 implies z >= T v

@@ -67,6 +67,18 @@ struct Barrier {
     return Scalar(0);
   }
 
+  /// \brief h(x) and its gradient only, for the built-in shapes (whose Hessian is
+  /// known in closed form: 0 or `2 sign diag(w)`); a user shape must use `evaluate`.
+  Scalar evaluate_gradient(const State& x, State& grad) const {
+    assert(shape != BarrierShape::User && "evaluate_gradient: user barriers need evaluate()");
+    if (shape == BarrierShape::HalfSpace) {
+      grad = a;
+      return a.dot(x) - b;
+    }
+    grad = (Scalar(2) * sign) * w.cwiseProduct(x - a);
+    return sign * ((x - a).cwiseAbs2().dot(w) - b);
+  }
+
   /// \brief h(x) alone (for checks and logging; for a Dynamic user barrier it
   /// allocates its gradient/Hessian temporaries, so keep it off hot paths).
   Scalar value_at(const State& x) const {

@@ -19,10 +19,15 @@
 ///   a = g' (Hh f + F' grad + alpha_1'(h) grad)
 ///   b = -(f' Hh f + grad' F f + alpha_1'(h) grad' f + alpha_2(psi_1))
 /// ```
+/// An optional margin sigma >= 0 (`Cbf::margin`) replaces the right-hand side 0 of
+/// either condition by sigma (robust CBF, Jankovic, Automatica 96 (2018)); it covers
+/// the zero-order-hold error of a sampled filter (see `Cbf::margin`).
+///
 /// The forward-invariant set is `{psi_0 >= 0} ∩ {psi_1 >= 0}`: an initial state
 /// must satisfy both (Xiao & Belta, Thm. 2).
 
 #include <Eigen/Core>
+#include <cmath>
 
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/status.hpp"
@@ -41,11 +46,17 @@ struct Cbf {
   ClassK<Scalar> alpha1 = ClassK<Scalar>::linear(1);    ///< alpha_1 (both degrees)
   ClassK<Scalar> alpha2 = ClassK<Scalar>::linear(1);    ///< alpha_2 (relative degree 2 only)
   bool soft = true;  ///< may use the filter's slack when slack is enabled
+  /// Sampled-data margin sigma >= 0 [unit(h)/s for degree 1, unit(h)/s^2 for degree 2]:
+  /// the condition becomes `... >= sigma`. With the input held over a period dt and
+  /// `|d2h/dt2| <= M` (degree 1), `sigma >= dt M / 2` makes `{h >= 0}` invariant for
+  /// the sampled loop too: `h(t) >= (1 - alpha t) h_k + t (sigma - M t / 2) >= 0`.
+  Scalar margin = Scalar(0);
 
   /// \brief Success, or InvalidInput (bad barrier, degree not 1 or 2, bad gain).
   Status validate() const noexcept {
     if (!barrier.valid() || (relative_degree != 1 && relative_degree != 2))
       return Status::InvalidInput;
+    if (!(margin >= Scalar(0)) || !std::isfinite(margin)) return Status::InvalidInput;
     if (alpha1.validate() != Status::Success) return Status::InvalidInput;
     if (relative_degree == 2 && alpha2.validate() != Status::Success) return Status::InvalidInput;
     return Status::Success;
@@ -86,22 +97,30 @@ template <typename Scalar, int NX, int NU, typename JacX, typename JacU>
 Status build_cbf_row(const Cbf<Scalar, NX>& cbf, const Vec<Scalar, NX>& x, const Vec<Scalar, NX>& f0,
                      const JacX& df0dx, const JacU& g, CbfRow<Scalar, NU>& row,
                      CbfWorkspace<Scalar, NX>& ws) {
-  const Scalar h = cbf.barrier.evaluate(x, ws.grad, ws.hess);
+  const BarrierShape shape = cbf.barrier.shape;
+  const Scalar h = shape == BarrierShape::User ? cbf.barrier.evaluate(x, ws.grad, ws.hess)
+                                               : cbf.barrier.evaluate_gradient(x, ws.grad);
   const Scalar lfh = ws.grad.dot(f0);
   row.h = h;
   if (cbf.relative_degree == 1) {
     row.a.noalias() = g.transpose() * ws.grad;
-    row.b = -(lfh + cbf.alpha1(h));
+    row.b = cbf.margin - (lfh + cbf.alpha1(h));
     row.psi1 = h;
   } else {
     const Scalar da1 = cbf.alpha1.derivative(h);
     const Scalar psi1 = lfh + cbf.alpha1(h);
     // t1 = dpsi_1/dx' = Hh f + F' grad + alpha_1'(h) grad
-    ws.t1.noalias() = ws.hess * f0;
+    // Hh f: closed form for the built-in shapes (0, or 2 sign w.f), a product otherwise.
+    if (shape == BarrierShape::User)
+      ws.t1.noalias() = ws.hess * f0;
+    else if (shape == BarrierShape::Ball)
+      ws.t1 = (Scalar(2) * cbf.barrier.sign) * cbf.barrier.w.cwiseProduct(f0);
+    else
+      ws.t1.setZero();
     ws.t1.noalias() += df0dx.transpose() * ws.grad;
     ws.t1 += da1 * ws.grad;
     row.a.noalias() = g.transpose() * ws.t1;
-    row.b = -(ws.t1.dot(f0) + cbf.alpha2(psi1));
+    row.b = cbf.margin - (ws.t1.dot(f0) + cbf.alpha2(psi1));
     row.psi1 = psi1;
   }
   if (!all_finite(row.a) || !std::isfinite(row.b) || !std::isfinite(row.h))
