@@ -66,7 +66,11 @@ class RiccatiBackend {
         : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), pb(Mat<Scalar, NX, NU>::Zero(nx, nu)),
           re(SqMat<Scalar, NU>::Zero(nu, nu)), ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
           kff(Vec<Scalar, NU>::Zero(nu)), g(Vec<Scalar, NU>::Zero(nu)), p(Vec<Scalar, NX>::Zero(nx)),
-          w(Vec<Scalar, NX>::Zero(nx)), llt(nu) {}
+          w(Vec<Scalar, NX>::Zero(nx)), llt(nu) {
+      // A valid factorisation from the start: Eigen's LLT(n) leaves its info flag
+      // uninitialised, and copying the stage (StageArray construction) would read it.
+      llt.compute(SqMat<Scalar, NU>::Identity(nu, nu));
+    }
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
 
