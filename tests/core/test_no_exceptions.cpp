@@ -32,6 +32,18 @@ int main() {
   m << 1, 2, 2, 1;
   rtoc::Cholesky<double, 2> chol;
   expect(chol.compute(m) == rtoc::Status::NotPositiveDefinite, "indefinite detected");
+  // A dense QP: min 0.5 |z|^2 - (1, 1)'z  s.t.  z1 + z2 <= 1  ->  z = (0.5, 0.5).
+  {
+    const Eigen::Matrix2d h = Eigen::Matrix2d::Identity();
+    const Eigen::Vector2d g(-1.0, -1.0);
+    const Eigen::Matrix<double, 1, 2> c(1.0, 1.0);
+    const Eigen::Matrix<double, 1, 1> lb(-1e20), ub(1.0);
+    const Eigen::Vector2d zlb(-10, -10), zub(10, 10);
+    Eigen::Vector2d z = Eigen::Vector2d::Zero();
+    expect(rtoc::solve_dense_qp<double, 2, 1>(h, g, c, lb, ub, zlb, zub, z) == rtoc::Status::Success,
+           "dense QP status");
+    expect((z - Eigen::Vector2d(0.5, 0.5)).norm() < 1e-12, "dense QP solution");
+  }
   std::printf("no-exceptions/no-rtti build: %d failure(s)\n", failures);
   return failures == 0 ? 0 : 1;
 }
