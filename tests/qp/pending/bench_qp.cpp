@@ -1,0 +1,225 @@
+// Riccati OCP-QP interior point (rtoc::RiccatiIpm) vs the dense-KKT baseline on the
+// issue's problems: cart-pole at upright (nx=4, nu=1, N=50), hover quadrotor (nx=12 tangent,
+// nu=4, N=20), their unconstrained versions, one Riccati factorisation + solve, and the
+// scaling series nx in {4..32}, nu = nx/2, N = 20. Counters: IPM iterations, p99 of the
+// per-solve wall time (us), analytic flops of one Riccati factorisation + solve.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <rtoc/core/integrator.hpp>
+#include <rtoc/models/cartpole.hpp>
+#include <rtoc/models/quadrotor.hpp>
+#include <rtoc/qp/ocp_qp_dense.hpp>
+#include <rtoc/qp/riccati_ipm.hpp>
+
+namespace {
+
+using rtoc::Index;
+
+/// Flops of one Riccati factorisation + one solve (leading terms, see riccati_ipm.hpp).
+double riccati_flops(double nx, double nu, double n) {
+  const double fact = 2 * nx * nx * nx + 2 * nx * nx * nu + 2 * nx * nu * nu + 2 * nx * nx * nu +
+                      nu * nu * nu / 3 + 2 * nx * nu * nu + 2 * nx * nx * nx + 2 * nx * nx * nu;
+  const double solve = 8 * nx * nx + 8 * nx * nu + 2 * nu * nu;
+  return n * (fact + solve);
+}
+
+template <int NX, int NU, int N>
+using Qp = rtoc::OcpQp<double, NX, NU, 0, N>;
+
+template <int NX, int NU, int N>
+void set_weights(Qp<NX, NU, N>& qp, const rtoc::SqMat<double, NX>& A, const rtoc::Mat<double, NX, NU>& B,
+                 const rtoc::Vec<double, NX>& qdiag, double r, double umax) {
+  for (Index k = 0; k <= N; ++k) {
+    auto& s = qp[k];
+    s.A = A;
+    s.B = B;
+    s.Q = qdiag.asDiagonal();
+    s.R = r * rtoc::SqMat<double, NU>::Identity();
+    s.lbu.setConstant(-umax);
+    s.ubu.setConstant(umax);
+  }
+}
+
+Qp<4, 1, 50> cartpole_qp(bool boxed) {
+  using CP = rtoc::models::CartPole<double>;
+  rtoc::Rk4<CP> rk4(CP{}, 0.02);
+  CP::State x(0, M_PI, 0, 0), xn;
+  CP::Input u = CP::Input::Zero();
+  CP::StateJacobian A;
+  CP::InputJacobian B;
+  rk4.step(x, u, xn, A, B);
+  Qp<4, 1, 50> qp;
+  set_weights<4, 1, 50>(qp, A, B, rtoc::Vec<double, 4>(10, 10, 1, 1), 0.1,
+                        boxed ? 10.0 : std::numeric_limits<double>::infinity());
+  qp.x0 << 0, 0.3, 0, 0;
+  return qp;
+}
+
+Qp<12, 4, 20> quadrotor_qp(bool boxed) {
+  using Quad = rtoc::models::Quadrotor<double>;
+  Quad model;
+  rtoc::Rk4<Quad> rk4(model, 0.05);
+  Quad::State x = model.hover_state(), xn;
+  Quad::Input u = model.hover_input();
+  rtoc::Rk4<Quad>::TangentJacobian A;
+  rtoc::Rk4<Quad>::TangentInputJacobian B;
+  rk4.step_tangent(x, u, xn, A, B);
+  Qp<12, 4, 20> qp;
+  set_weights<12, 4, 20>(qp, A, B, rtoc::Vec<double, 12>::Ones(), 0.1,
+                         boxed ? 3.68 : std::numeric_limits<double>::infinity());
+  qp.x0.setZero();
+  qp.x0.head<3>().setConstant(5.0);
+  return qp;
+}
+
+template <int NX, int NU, int N>
+Qp<NX, NU, N> scaling_qp(bool boxed) {
+  std::mt19937 gen(42 + NX);
+  std::normal_distribution<double> nd(0, 1);
+  rtoc::SqMat<double, NX> A;
+  rtoc::Mat<double, NX, NU> B;
+  for (Index i = 0; i < NX; ++i)
+    for (Index j = 0; j < NX; ++j) A(i, j) = nd(gen);
+  for (Index i = 0; i < NX; ++i)
+    for (Index j = 0; j < NU; ++j) B(i, j) = nd(gen);
+  A /= A.eigenvalues().cwiseAbs().maxCoeff();
+  Qp<NX, NU, N> qp;
+  set_weights<NX, NU, N>(qp, A, B, rtoc::Vec<double, NX>::Ones(), 0.1,
+                         boxed ? 0.5 : std::numeric_limits<double>::infinity());
+  for (Index i = 0; i < NX; ++i) qp.x0(i) = 2 * nd(gen);
+  return qp;
+}
+
+/// Times each solve individually (for p99) inside the Google Benchmark loop.
+template <class Solver, class Problem>
+void run_solver(benchmark::State& st, Solver& solver, const Problem& qp, double flops) {
+  std::vector<double> times;
+  times.reserve(1 << 16);
+  int iterations = 0;
+  bool ok = true;
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto& info = solver.solve(qp);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(&info);
+    benchmark::ClobberMemory();
+    iterations = info.iterations;
+    ok = ok && info.status == rtoc::Status::Success;
+    if (times.size() < times.capacity()) times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+  }
+  if (!ok) st.SkipWithError("solve did not succeed");
+  std::sort(times.begin(), times.end());
+  st.counters["ipm_iter"] = iterations;
+  st.counters["p99_us"] = times.empty() ? 0.0 : times[std::min(times.size() - 1, size_t(0.99 * double(times.size())))];
+  st.counters["riccati_flops"] = flops;
+}
+
+void BM_CartPoleBoxed_Riccati(benchmark::State& st) {
+  static const auto qp = cartpole_qp(true);
+  static rtoc::RiccatiIpm<double, 4, 1, 0, 50> solver;
+  run_solver(st, solver, qp, riccati_flops(4, 1, 50));
+}
+void BM_CartPoleUnconstrained_Riccati(benchmark::State& st) {
+  static const auto qp = cartpole_qp(false);
+  static rtoc::RiccatiIpm<double, 4, 1, 0, 50> solver;
+  run_solver(st, solver, qp, riccati_flops(4, 1, 50));
+}
+void BM_CartPoleBoxed_Dense(benchmark::State& st) {
+  static const auto qp = cartpole_qp(true);
+  static rtoc::OcpQpDenseIpm<double, 4, 1, 0, 50> solver;
+  run_solver(st, solver, qp, riccati_flops(4, 1, 50));
+}
+void BM_QuadrotorBoxed_Riccati(benchmark::State& st) {
+  static const auto qp = quadrotor_qp(true);
+  static rtoc::RiccatiIpm<double, 12, 4, 0, 20> solver;
+  run_solver(st, solver, qp, riccati_flops(12, 4, 20));
+}
+void BM_QuadrotorUnconstrained_Riccati(benchmark::State& st) {
+  static const auto qp = quadrotor_qp(false);
+  static rtoc::RiccatiIpm<double, 12, 4, 0, 20> solver;
+  run_solver(st, solver, qp, riccati_flops(12, 4, 20));
+}
+void BM_QuadrotorBoxed_Dense(benchmark::State& st) {
+  static const auto qp = quadrotor_qp(true);
+  static rtoc::OcpQpDenseIpm<double, 12, 4, 0, 20> solver;
+  run_solver(st, solver, qp, riccati_flops(12, 4, 20));
+}
+/// Dynamic sizes, same cart-pole problem (cost of the run-time-size path).
+void BM_CartPoleBoxed_RiccatiDynamic(benchmark::State& st) {
+  constexpr int D = rtoc::Dynamic;
+  static const auto fq = cartpole_qp(true);
+  static rtoc::OcpQp<double, D, D, D, D> qp = [] {
+    rtoc::OcpQp<double, D, D, D, D> q(50, 4, 1, 0);
+    for (Index k = 0; k <= 50; ++k) {
+      q[k].A = fq[k].A; q[k].B = fq[k].B; q[k].Q = fq[k].Q; q[k].R = fq[k].R;
+      q[k].lbu = fq[k].lbu; q[k].ubu = fq[k].ubu;
+    }
+    q.x0 = fq.x0;
+    return q;
+  }();
+  static rtoc::RiccatiIpm<double, D, D, D, D> solver({}, 50, 4, 1, 0);
+  run_solver(st, solver, qp, riccati_flops(4, 1, 50));
+}
+
+/// One Riccati factorisation + solve (the unit of work per IPM iteration), through the backend.
+template <int NX, int NU, int N>
+void riccati_pass(benchmark::State& st, const Qp<NX, NU, N>& qp) {
+  using Backend = rtoc::RiccatiBackend<double, NX, NU, 0, N>;
+  using Work = typename Backend::Work;
+  Backend backend(N, NX, NU, 0);
+  rtoc::StageArray<Work, N> work;
+  for (auto& w : work) {
+    w.wu.setConstant(1.0);
+    w.hx.setOnes();
+    w.hu.setOnes();
+    w.rb.setConstant(0.1);
+  }
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(backend.factorize(qp, work, true, 0.0));
+    backend.solve(qp, work, true);
+    benchmark::DoNotOptimize(work[N].dx.data());
+    benchmark::ClobberMemory();
+  }
+  st.counters["riccati_flops"] = riccati_flops(NX, NU, N);
+  st.counters["GFlops"] = benchmark::Counter(riccati_flops(NX, NU, N) * 1e-9,
+                                             benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_CartPole_RiccatiPass(benchmark::State& st) { riccati_pass<4, 1, 50>(st, cartpole_qp(true)); }
+void BM_Quadrotor_RiccatiPass(benchmark::State& st) { riccati_pass<12, 4, 20>(st, quadrotor_qp(true)); }
+
+template <int NX>
+void BM_Scaling(benchmark::State& st) {
+  constexpr int NU = NX / 2;
+  const bool boxed = st.range(0) != 0;
+  static const auto qb = scaling_qp<NX, NU, 20>(true);
+  static const auto qf = scaling_qp<NX, NU, 20>(false);
+  static rtoc::RiccatiIpm<double, NX, NU, 0, 20> solver;
+  run_solver(st, solver, boxed ? qb : qf, riccati_flops(NX, NU, 20));
+}
+
+BENCHMARK(BM_CartPoleBoxed_Riccati);
+BENCHMARK(BM_CartPoleBoxed_RiccatiDynamic);
+BENCHMARK(BM_CartPoleBoxed_Dense);
+BENCHMARK(BM_CartPoleUnconstrained_Riccati);
+BENCHMARK(BM_CartPole_RiccatiPass);
+BENCHMARK(BM_QuadrotorBoxed_Riccati);
+BENCHMARK(BM_QuadrotorBoxed_Dense);
+BENCHMARK(BM_QuadrotorUnconstrained_Riccati);
+BENCHMARK(BM_Quadrotor_RiccatiPass);
+BENCHMARK_TEMPLATE(BM_Scaling, 4)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_Scaling, 8)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_Scaling, 12)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_Scaling, 16)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_Scaling, 24)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_Scaling, 32)->ArgName("boxed")->Arg(0)->Arg(1);
+
+}  // namespace
+
+BENCHMARK_MAIN();
