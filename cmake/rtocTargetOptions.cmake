@@ -10,13 +10,13 @@ function(rtoc_strict_warnings target)
   endif()
 endfunction()
 
-# Benchmarks and examples: -O3 (in Release), optionally -march=native when not
-# cross-compiling. Tests never get -march=native, so that they exercise the same
-# code a portable downstream build gets.
+# Benchmarks and examples: CMake's Release flags (-O3 -DNDEBUG by default; a
+# portable comparison build sets CMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG"), plus
+# -march=native when RTOC_NATIVE_ARCH is ON and not cross-compiling. Tests never
+# get -march=native, so that they exercise the code a portable downstream build gets.
 function(rtoc_fast_target target)
   rtoc_strict_warnings(${target})
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-    target_compile_options(${target} PRIVATE $<$<CONFIG:Release>:-O3>)
     if(RTOC_NATIVE_ARCH AND NOT CMAKE_CROSSCOMPILING)
       target_compile_options(${target} PRIVATE -march=native)
       # GCC 12's AVX-512 headers trip -Wmaybe-uninitialized on _mm512_undefined_*()
