@@ -19,10 +19,11 @@ function(rtoc_fast_target target)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     if(RTOC_NATIVE_ARCH AND NOT CMAKE_CROSSCOMPILING)
       target_compile_options(${target} PRIVATE -march=native)
-      # GCC 12's AVX-512 headers trip -Wmaybe-uninitialized on _mm512_undefined_*()
-      # (GCC bug 105593); the warning stays on for the portable test builds.
+      # GCC 12's AVX-512 headers trip -W(maybe-)uninitialized on their own
+      # _mm512_undefined_*() idiom (GCC bug 105593), depending on the optimisation
+      # level; both warnings stay on for the test builds, which never use -march.
       if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-        target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+        target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized)
       endif()
     endif()
   endif()
