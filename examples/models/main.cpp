@@ -29,12 +29,12 @@ int main() {
       worst = std::fmax(worst, std::abs(cp.energy(x) - e0));
     }
     std::printf("  %-8.3f %-10d %-14.3e %-14.3e", dt, steps, worst, worst / std::abs(e0));
-    if (prev > 0) std::printf("  ratio to 2*dt: %.1f (RK4: ~16)", prev / worst);
+    if (prev > 0) std::printf("  ratio to 2*dt: %.1f (4th order: >= 16)", prev / worst);
     std::printf("\n");
     prev = worst;
   }
 
-  std::printf("\nQuadrotor at hover thrust (m g / 4 per rotor), body rate w0 = (0.3, -0.2, 0.5) rad/s, 10 s\n");
+  std::printf("\nQuadrotor, 10 s: hover thrust (m g / 4 per rotor) at rest, and free fall spinning at w0 = (0.3, -0.2, 0.5) rad/s\n");
   std::printf("  %-8s %-10s %-18s %-14s\n", "dt [s]", "steps", "max ||q|-1|", "|p - p0| [m]");
   Quad quad;
   for (double dt : {0.02, 0.01}) {
