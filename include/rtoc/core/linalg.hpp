@@ -10,7 +10,12 @@
 /// - `Ldlt<Scalar, N>`: Eigen's diagonally pivoted LDLT for semi-definite
 ///   symmetric systems (and well-conditioned indefinite ones), with an inertia query.
 ///
-/// Both factor classes allocate only in their constructor (for Dynamic sizes) and
+/// - `Lu<Scalar, N>`: LU with partial (row) pivoting for small general square
+///   systems, plain loops (no blocked kernels: fast to compile and, at the sizes of
+///   control problems, as fast as Eigen's PartialPivLU), with a pivot-ratio
+///   conditioning indicator.
+///
+/// All factor classes allocate only in their constructor (for Dynamic sizes) and
 /// never in `compute()`/`solve_in_place()` when the size matches.
 
 #include <Eigen/Cholesky>
@@ -218,6 +223,96 @@ class Ldlt {
  private:
   Eigen::LDLT<Matrix, Eigen::Lower> ldlt_;
   Index n_;
+  Status status_{Status::InvalidInput};
+  bool valid_ = false;
+};
+
+/// \brief LU factorisation with partial pivoting `P A = L U` of a small square matrix.
+///
+/// Doolittle elimination with row interchanges (Golub & Van Loan, Matrix Computations,
+/// 4th ed., Alg. 3.4.1), stored in place (unit-lower L below the diagonal, U on and
+/// above). Fails with `NumericalFailure` on a zero or non-finite pivot; `pivot_ratio()`
+/// = min|U_ii| / max|U_ii| is a cheap lower bound of 1/cond(A) for the caller's
+/// singularity tests. Allocation-free after construction.
+/// \tparam Scalar float or double
+/// \tparam N      matrix size, fixed or `Dynamic`
+template <typename Scalar, int N>
+class Lu {
+ public:
+  using Matrix = SqMat<Scalar, N>;
+
+  Lu() : Lu(N == Dynamic ? 0 : N) {}
+  /// \param[in] n run-time size; allocates once.
+  explicit Lu(Index n) : lu_(n, n), perm_(n), n_(n) {
+    assert((N == Dynamic || n == N) && "Lu: size mismatch");
+    lu_.setZero();
+  }
+
+  /// \brief Factorise `a` (n x n).
+  /// \return Success, or NumericalFailure on a zero / non-finite pivot (singular or NaN)
+  template <typename Derived>
+  Status compute(const Eigen::MatrixBase<Derived>& a) {
+    assert(a.rows() == n_ && a.cols() == n_ && "Lu::compute: size mismatch");
+    lu_ = a;
+    valid_ = false;
+    Scalar lo = std::numeric_limits<Scalar>::infinity(), hi(0);
+    for (Index k = 0; k < n_; ++k) {
+      Index p = k;
+      Scalar best = std::abs(lu_(k, k));
+      for (Index i = k + 1; i < n_; ++i) {
+        const Scalar v = std::abs(lu_(i, k));
+        if (v > best) {
+          best = v;
+          p = i;
+        }
+      }
+      if (!(best > Scalar(0)) || !std::isfinite(best)) return status_ = Status::NumericalFailure;
+      perm_(k) = static_cast<int>(p);
+      if (p != k) lu_.row(k).swap(lu_.row(p));
+      lo = std::min(lo, best);
+      hi = std::max(hi, best);
+      const Scalar inv = Scalar(1) / lu_(k, k);
+      const Index rest = n_ - k - 1;
+      if (rest == 0) continue;
+      lu_.col(k).tail(rest) *= inv;
+      lu_.bottomRightCorner(rest, rest).noalias() -= lu_.col(k).tail(rest) * lu_.row(k).tail(rest);
+    }
+    ratio_ = hi > Scalar(0) ? lo / hi : Scalar(0);
+    valid_ = true;
+    return status_ = Status::Success;
+  }
+
+  /// \brief Solve `A X = B` in place (B: n x k, any expression with lvalue access).
+  template <typename Derived>
+  void solve_in_place(Eigen::MatrixBase<Derived>& b) const {
+    assert(valid_ && "Lu::solve_in_place called without a valid factorisation");
+    assert(b.rows() == n_ && "Lu::solve_in_place: size mismatch");
+    for (Index k = 0; k < n_; ++k)
+      if (perm_(k) != k) b.row(k).swap(b.row(perm_(k)));
+    for (Index k = 0; k + 1 < n_; ++k)  // L y = P b (unit lower)
+      b.bottomRows(n_ - k - 1).noalias() -= lu_.col(k).tail(n_ - k - 1) * b.row(k);
+    for (Index k = n_ - 1; k >= 0; --k) {  // U x = y
+      b.row(k) /= lu_(k, k);
+      if (k > 0) b.topRows(k).noalias() -= lu_.col(k).head(k) * b.row(k);
+    }
+  }
+  template <typename Derived>
+  void solve_in_place(Eigen::MatrixBase<Derived>&& b) const {
+    solve_in_place(b);
+  }
+
+  /// \brief min|U_ii| / max|U_ii| of the last successful factorisation (0 if none).
+  Scalar pivot_ratio() const noexcept { return valid_ ? ratio_ : Scalar(0); }
+  /// \brief Status of the last compute().
+  Status status() const noexcept { return status_; }
+  /// \brief Size n.
+  Index size() const noexcept { return n_; }
+
+ private:
+  Matrix lu_;
+  Eigen::Matrix<int, N, 1> perm_;
+  Index n_;
+  Scalar ratio_{0};
   Status status_{Status::InvalidInput};
   bool valid_ = false;
 };

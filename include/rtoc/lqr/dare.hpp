@@ -14,18 +14,18 @@
 /// | math                                   | code                                      |
 /// |----------------------------------------|-------------------------------------------|
 /// | sigma = max(max|Q|, max|S|, max|R|)    | `scale_` (Q, S, R divided by it; P * it)   |
-/// | [Q S; S' R] >= 0                       | pivoted `Ldlt` of `joint_`, pivots >= -tol |
+/// | [Q S; S' R] >= 0                       | `DareDenseWork::weights_psd()`: LDLT pivots >= -tol |
 /// | Iterative: P0 = Q, P+ = Riccati map(P) | `solve_iterative()`                       |
 /// | SDA: A0 = A - B R^-1 S', G0 = B R^-1 B', H0 = Q - S R^-1 S' | `solve_doubling()`   |
-/// | W = I + G H, A+ = A W^-1 A             | `lu_w_`, `v1_ = W^-1 A`, `ak_`            |
+/// | W = I + G H, A+ = A W^-1 A             | `lu_w_`, `v_ = W^-1 [A G]`, `ak_`         |
 /// | G+ = G + A W^-1 G A', H+ = H + A'H W^-1 A | `v2_ = W^-1 G`, `g_`, `h_`              |
-/// | extended pencil L - lambda M (2n+m)    | `l_`, `m_` in `solve_schur()`              |
-/// | Cayley T = (L +- M)^-1 (L -+ M)         | `lu_big_`, `t_`                            |
+/// | extended pencil L - lambda M (2n+m)    | `DareDenseWork::schur_solve()` (dare_schur.hpp) |
+/// | Cayley T = (L +- M)^-1 (L -+ M)         | `lu_big_`, `t_` there                      |
 /// | ordered real Schur T = U Ts U'          | `Eigen::RealSchur` + `schur_reorder`      |
 /// | P = X2 X1^-1 (first n Schur vectors)    | `lu_x1_` on X1', then transpose            |
 /// | K, residual, cond(R + B'PB)            | `finish()` with `chol_h_`                  |
-/// | rho(A - BK)                            | `RealSchur` of `acl_` (no vectors)         |
-/// | PBH: rank[A - lambda I, B] < n, |lambda| >= 1 | `stabilizable()`, `pbh_full_rank()` |
+/// | rho(A - BK)                            | `DareDenseWork::spectral_radius()`        |
+/// | PBH: rank[A - lambda I, B] < n, |lambda| >= 1 | `DareDenseWork::stabilizable()`    |
 ///
 /// Algorithms implemented:
 /// - **Iterative**: value iteration `P_{k+1} = Ric(P_k)` from `P_0 = Q`; converges
@@ -79,6 +79,7 @@
 #include "rtoc/core/linalg.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
+#include "rtoc/lqr/dare_schur.hpp"
 #include "rtoc/lqr/schur_reorder.hpp"
 
 // Keeps each algorithm a separate function: one fully inlined solve() per size
@@ -130,8 +131,9 @@ struct DareSettings {
   int max_iterations = 100000;
   /// Relative tolerance of the symmetry test of Q and R (see `rtoc::is_symmetric`), >= 0.
   Scalar symmetry_tolerance = Scalar(1e3) * kEps;
-  /// PSD test of [Q S; S' R] (after scaling to max entry 1): every pivot of its
-  /// pivoted LDLT must be >= -psd_tolerance, >= 0. Default 100 eps.
+  /// PSD test of [Q S; S' R] (after scaling to max entry 1): no pivot of its diagonally
+  /// pivoted Cholesky below -psd_tolerance, remainder ~0 (see DareDenseWork::weights_psd),
+  /// >= 0. Default 100 eps.
   Scalar psd_tolerance = Scalar(100) * kEps;
   /// Automatic: a Doubling result with relative residual above this triggers the
   /// Schur fallback (> 0). Default sqrt(eps) (1.5e-8 double).
@@ -194,13 +196,11 @@ template <typename Scalar, int NX, int NU>
 class DareSolver {
  public:
   static constexpr int NXU = size_add(NX, NU);
-  static constexpr int N2 = size_add(NXU, NX);  // 2n + m
   using StateMat = SqMat<Scalar, NX>;
   using InputMat = Mat<Scalar, NX, NU>;
   using InputWeight = SqMat<Scalar, NU>;
   using Gain = Mat<Scalar, NU, NX>;
   using Result = DareResult<Scalar, NX, NU>;
-  using Complex = std::complex<Scalar>;
 
   /// \param[in] settings solver settings (checked in every solve())
   /// \param[in] nx       state size (must equal NX when fixed), > 0
@@ -211,13 +211,10 @@ class DareSolver {
         n_(nx),
         m_(nu),
         q_(nx, nx), r_(nu, nu), s_(nx, nu), zero_s_(InputMat::Zero(nx, nu)),
-        joint_(nx + nu, nx + nu), ldlt_joint_(nx + nu),
         p_(nx, nx), pn_(nx, nx), p_alt_(nx, nx), k_(nu, nx), tmp_nn_(nx, nx), tmp_mn_(nu, nx), tmp_nm_(nx, nu),
         hm_(nu, nu), gm_(nu, nx), chol_h_(nu), chol_r_(nu),
-        ak_(nx, nx), g_(nx, nx), h_(nx, nx), w_(nx, nx), v1_(nx, nx), v2_(nx, nx), lu_w_(nx),
-        l_(2 * nx + nu, 2 * nx + nu), mm_(2 * nx + nu, 2 * nx + nu), t_(2 * nx + nu, 2 * nx + nu),
-        u_(2 * nx + nu, 2 * nx + nu), lu_big_(2 * nx + nu), schur_(2 * nx + nu), lu_x1_(nx),
-        acl_(nx, nx), schur_cl_(nx), pbh_(nx, nx + nu) {
+        ak_(nx, nx), g_(nx, nx), h_(nx, nx), w_(nx, nx), v_(nx, 2 * nx), lu_w_(nx),
+        acl_(nx, nx), dense_(nx, nu) {
     assert(nx > 0 && nu > 0 && "DareSolver: sizes must be positive");
     assert((NX == Dynamic || nx == NX) && (NU == Dynamic || nu == NU) && "DareSolver: size mismatch");
     result_.P = StateMat::Zero(nx, nx);
@@ -321,6 +318,26 @@ class DareSolver {
  private:
   static Scalar eps() noexcept { return std::numeric_limits<Scalar>::epsilon(); }
 
+  // Products of the fixed-size hot path: coefficient-based (lazyProduct) for small
+  // fixed sizes, where Eigen's blocked GEMM is slower to compile (~1 s per product
+  // shape) and not faster to run; GEMM for Dynamic or larger sizes.
+  static constexpr bool kLazy = NX != Dynamic && NU != Dynamic && NX <= 16;
+  template <typename D, typename L, typename R>
+  static void mul(D&& dst, const L& l, const R& r) {
+    if constexpr (kLazy) dst.noalias() = l.lazyProduct(r);
+    else dst.noalias() = l * r;
+  }
+  template <typename D, typename L, typename R>
+  static void mul_add(D&& dst, const L& l, const R& r) {
+    if constexpr (kLazy) dst.noalias() += l.lazyProduct(r);
+    else dst.noalias() += l * r;
+  }
+  template <typename D, typename L, typename R>
+  static void mul_sub(D&& dst, const L& l, const R& r) {
+    if constexpr (kLazy) dst.noalias() -= l.lazyProduct(r);
+    else dst.noalias() -= l * r;
+  }
+
   template <typename D>
   static Scalar norm_inf(const Eigen::MatrixBase<D>& x) noexcept {  // max row sum
     Scalar best(0);
@@ -367,31 +384,25 @@ class DareSolver {
     s_.noalias() = inv * s;
     symmetrize(q_);
     symmetrize(r_);
-    joint_.topLeftCorner(n_, n_) = q_;
-    joint_.topRightCorner(n_, m_) = s_;
-    joint_.bottomLeftCorner(m_, n_) = s_.transpose();
-    joint_.bottomRightCorner(m_, m_) = r_;
-    // Pivoted LDLT (Eigen: diagonal pivoting): a PSD matrix has pivots >= 0 up to
-    // rounding; an indefinite one has a negative pivot (Sylvester's law of inertia)
-    // or breaks down on a zero pivot with a non-zero column.
-    ldlt_joint_.compute(joint_);
-    if (ldlt_joint_.info() != Eigen::Success) return Status::InvalidInput;
-    const auto d = ldlt_joint_.vectorD();
-    for (Index i = 0; i < d.size(); ++i)
-      if (!(d(i) >= -settings_.psd_tolerance)) return Status::InvalidInput;
+    dense_.a() = a;
+    dense_.b() = b;
+    dense_.q() = q_;
+    dense_.r() = r_;
+    dense_.s() = s_;
+    if (!dense_.weights_psd(settings_.psd_tolerance)) return Status::InvalidInput;
     return Status::Success;
   }
 
   // ---- gain, residual, stability --------------------------------------------------
   /// k_ = (R + B'PB)^-1 (B'PA + S') for p_ (scaled data); also forms hm_, gm_.
   RTOC_LQR_NOINLINE Status compute_gain(const StateMat& a, const InputMat& b) {
-    tmp_nm_.noalias() = p_ * b;
+    mul(tmp_nm_, p_, b);
     hm_ = r_;
-    hm_.noalias() += b.transpose() * tmp_nm_;
+    mul_add(hm_, b.transpose(), tmp_nm_);
     symmetrize(hm_);
-    tmp_nn_.noalias() = p_ * a;
+    mul(tmp_nn_, p_, a);
     gm_ = s_.transpose();
-    gm_.noalias() += b.transpose() * tmp_nn_;
+    mul_add(gm_, b.transpose(), tmp_nn_);
     const Status st = chol_h_.compute(hm_);
     if (st != Status::Success) return st == Status::InvalidInput ? Status::NumericalFailure : st;
     k_ = gm_;
@@ -407,99 +418,27 @@ class DareSolver {
     cond_ = Scalar(1) / std::max(chol_h_.rcond(), std::numeric_limits<Scalar>::min());
     // Residual A'PA - P - G'K + Q (scaled) with tmp_nn_ = P A from compute_gain.
     pn_ = q_ - p_;
-    pn_.noalias() += a.transpose() * tmp_nn_;
-    pn_.noalias() -= gm_.transpose() * k_;
+    mul_add(pn_, a.transpose(), tmp_nn_);
+    mul_sub(pn_, gm_.transpose(), k_);
     const Scalar pnorm = scale_ * p_.norm();
     residual_ = scale_ * pn_.norm() / std::max(Scalar(1), pnorm);
     if (!std::isfinite(residual_)) return Status::NumericalFailure;
     rho_ = std::numeric_limits<Scalar>::quiet_NaN();
     if (settings_.verify_stability) {
       acl_ = a;
-      acl_.noalias() -= b * k_;
-      schur_cl_.compute(acl_, /*computeU=*/false);
-      if (schur_cl_.info() != Eigen::Success) return Status::NumericalFailure;
-      const auto& t = schur_cl_.matrixT();
+      mul_sub(acl_, b, k_);
+      dense_.acl() = acl_;
       Scalar rho(0);
-      for (Index i = 0; i < n_;) {
-        const Index sz = (i + 1 < n_ && t(i + 1, i) != Scalar(0)) ? 2 : 1;
-        if (sz == 1) {
-          rho = std::max(rho, Scalar(std::abs(t(i, i))));
-        } else {
-          const SchurEigenvalue<Scalar> ev = schur_block_eigenvalue(t, i, 2);
-          if (ev.imag > Scalar(0)) {
-            rho = std::max(rho, Scalar(std::hypot(ev.real, ev.imag)));
-          } else {  // real pair in a non-standardised block
-            const Scalar tr2 = Scalar(0.5) * (t(i, i) + t(i + 1, i + 1));
-            rho = std::max({rho, Scalar(std::abs(ev.real)), Scalar(std::abs(2 * tr2 - ev.real))});
-          }
-        }
-        i += sz;
-      }
+      if (dense_.spectral_radius(rho) != Status::Success) return Status::NumericalFailure;
       rho_ = rho;
       if (!(rho < Scalar(1))) return Status::NumericalFailure;
     }
     return Status::Success;
   }
 
-  /// PBH test at every eigenvalue of A with |lambda| >= 1 - sqrt(eps): the rows of
-  /// [A - lambda I, B] (complex, n x (n+m)) must be linearly independent. Rank test by
-  /// modified Gram-Schmidt with row pivoting and re-orthogonalisation: the k-th pivot
-  /// norm is the distance of the chosen row from the span of the previous ones, an
-  /// upper bound of sigma_min within a modest factor.
-  RTOC_LQR_NOINLINE bool stabilizable(const StateMat& a, const InputMat& b) {
-    schur_cl_.compute(a, /*computeU=*/false);
-    if (schur_cl_.info() != Eigen::Success) return true;  // cannot tell; keep the solver's status
-    const Scalar ab_norm = std::sqrt(a.squaredNorm() + b.squaredNorm());
-    const Scalar tol = settings_.rank_tolerance * std::max(Scalar(1), ab_norm);
-    const Scalar edge = Scalar(1) - std::sqrt(eps());
-    const auto& t = schur_cl_.matrixT();
-    for (Index i = 0; i < n_;) {
-      const Index sz = (i + 1 < n_ && t(i + 1, i) != Scalar(0)) ? 2 : 1;
-      Complex lam[2];
-      int count = 1;
-      if (sz == 1) {
-        lam[0] = Complex(t(i, i), Scalar(0));
-      } else {
-        const SchurEigenvalue<Scalar> ev = schur_block_eigenvalue(t, i, 2);
-        if (ev.imag > Scalar(0)) {
-          lam[0] = Complex(ev.real, ev.imag);
-        } else {  // real pair: the second root from the trace
-          lam[0] = Complex(ev.real, Scalar(0));
-          lam[1] = Complex(t(i, i) + t(i + 1, i + 1) - ev.real, Scalar(0));
-          count = 2;
-        }
-      }
-      for (int c = 0; c < count; ++c)
-        if (std::abs(lam[c]) >= edge && !pbh_full_rank(a, b, lam[c], tol)) return false;
-      i += sz;
-    }
-    return true;
-  }
-
-  RTOC_LQR_NOINLINE bool pbh_full_rank(const StateMat& a, const InputMat& b, Complex lambda, Scalar tol) {
-    pbh_.leftCols(n_) = a.template cast<Complex>();
-    for (Index i = 0; i < n_; ++i) pbh_(i, i) -= lambda;
-    pbh_.rightCols(m_) = b.template cast<Complex>();
-    for (Index k = 0; k < n_; ++k) {
-      Index best = k;
-      Scalar best_norm(-1);
-      for (Index j = k; j < n_; ++j) {
-        const Scalar nj = pbh_.row(j).norm();
-        if (nj > best_norm) {
-          best_norm = nj;
-          best = j;
-        }
-      }
-      if (best != k) pbh_.row(k).swap(pbh_.row(best));
-      if (!(best_norm > tol)) return false;
-      pbh_.row(k) /= best_norm;
-      for (int pass = 0; pass < 2; ++pass)
-        for (Index j = k + 1; j < n_; ++j) {
-          const Complex coef = pbh_.row(k).dot(pbh_.row(j));  // q_k^H r_j (Eigen conjugates the left)
-          pbh_.row(j) -= coef * pbh_.row(k);
-        }
-    }
-    return true;
+  /// PBH test (see detail::DareDenseWork::stabilizable).
+  RTOC_LQR_NOINLINE bool stabilizable(const StateMat& /*a*/, const InputMat& /*b*/) {
+    return dense_.stabilizable(settings_.rank_tolerance);  // a, b loaded by check_inputs
   }
 
   Status failure_status(const StateMat& a, const InputMat& b, Status st) {
@@ -516,8 +455,8 @@ class DareSolver {
       const Status st = compute_gain(a, b);  // k_ for p_, tmp_nn_ = P A
       if (st != Status::Success) return st;
       pn_ = q_;
-      pn_.noalias() += a.transpose() * tmp_nn_;
-      pn_.noalias() -= gm_.transpose() * k_;
+      mul_add(pn_, a.transpose(), tmp_nn_);
+      mul_sub(pn_, gm_.transpose(), k_);
       symmetrize(pn_);
       if (!all_finite(pn_)) return Status::NumericalFailure;
       tmp_nn_ = pn_ - p_;
@@ -542,32 +481,33 @@ class DareSolver {
     tmp_mn_ = s_.transpose();
     chol_r_.solve_in_place(tmp_mn_);
     ak_ = a;
-    ak_.noalias() -= b * tmp_mn_;
+    mul_sub(ak_, b, tmp_mn_);
     h_ = q_;
-    h_.noalias() -= s_ * tmp_mn_;
+    mul_sub(h_, s_, tmp_mn_);
     symmetrize(h_);
     // G0 = B R^-1 B'.
     tmp_mn_ = b.transpose();
     chol_r_.solve_in_place(tmp_mn_);
-    g_.noalias() = b * tmp_mn_;
+    mul(g_, b, tmp_mn_);
     symmetrize(g_);
     for (iters = 1; iters <= settings_.max_doubling_iterations; ++iters) {
-      w_.noalias() = g_ * h_;
+      mul(w_, g_, h_);
       w_.diagonal().array() += Scalar(1);
-      lu_w_.compute(w_);
-      v1_ = lu_w_.solve(ak_);  // W^-1 A
-      v2_ = lu_w_.solve(g_);   // W^-1 G
+      if (lu_w_.compute(w_) != Status::Success) return Status::NumericalFailure;
+      v_.leftCols(n_) = ak_;
+      v_.rightCols(n_) = g_;
+      lu_w_.solve_in_place(v_);  // [W^-1 A, W^-1 G]
       // H+ = H + A' H W^-1 A
-      tmp_nn_.noalias() = h_ * v1_;
+      mul(tmp_nn_, h_, v_.leftCols(n_));
       pn_ = h_;
-      pn_.noalias() += ak_.transpose() * tmp_nn_;
+      mul_add(pn_, ak_.transpose(), tmp_nn_);
       symmetrize(pn_);
       // G+ = G + A W^-1 G A'
-      tmp_nn_.noalias() = ak_ * v2_;
-      g_.noalias() += tmp_nn_ * ak_.transpose();
+      mul(tmp_nn_, ak_, v_.rightCols(n_));
+      mul_add(g_, tmp_nn_, ak_.transpose());
       symmetrize(g_);
       // A+ = A W^-1 A
-      tmp_nn_.noalias() = ak_ * v1_;
+      mul(tmp_nn_, ak_, v_.leftCols(n_));
       ak_ = tmp_nn_;
       if (!all_finite(pn_) || !all_finite(g_) || !all_finite(ak_)) return Status::NumericalFailure;
       h_ -= pn_;
@@ -582,64 +522,14 @@ class DareSolver {
     return Status::MaxIterations;
   }
 
-  // ---- Schur (Cayley-transformed extended pencil) --------------------------------
-  RTOC_LQR_NOINLINE Status solve_schur(const StateMat& a, const InputMat& b, int& iters) {
+  // ---- Schur (Cayley-transformed extended pencil, run-time-sized) -----------------
+  RTOC_LQR_NOINLINE Status solve_schur(const StateMat& /*a*/, const InputMat& /*b*/, int& iters) {
     iters = 0;
     chol_r_failed_ = false;
-    const Index n = n_, m = m_, nn = 2 * n_ + m_;
-    l_.setZero();
-    mm_.setZero();
-    l_.block(0, 0, n, n) = a;
-    l_.block(0, 2 * n, n, m) = b;
-    l_.block(n, 0, n, n) = -q_;
-    l_.block(n, n, n, n).diagonal().setOnes();
-    l_.block(n, 2 * n, n, m) = -s_;
-    l_.block(2 * n, 0, m, n) = s_.transpose();
-    l_.block(2 * n, 2 * n, m, m) = r_;
-    mm_.block(0, 0, n, n).diagonal().setOnes();
-    mm_.block(n, n, n, n) = a.transpose();
-    mm_.block(2 * n, n, m, n) = -b.transpose();
-    // Cayley transform: pick the better conditioned of L + M and L - M.
-    t_ = l_ + mm_;
-    lu_big_.compute(t_);
-    const Scalar rc_plus = lu_big_.rcond();
-    t_ = l_ - mm_;
-    lu_big_.compute(t_);
-    const Scalar rc_minus = lu_big_.rcond();
-    const bool plus = rc_plus >= rc_minus;
-    if (!(std::max(rc_plus, rc_minus) > Scalar(10) * eps())) return Status::NumericalFailure;
-    if (plus) {
-      t_ = l_ + mm_;
-      lu_big_.compute(t_);
-      u_ = l_ - mm_;
-    } else {
-      u_ = l_ + mm_;  // lu_big_ already holds L - M
-    }
-    t_ = lu_big_.solve(u_);
-    if (!all_finite(t_)) return Status::NumericalFailure;
-    schur_.compute(t_, /*computeU=*/true);
-    if (schur_.info() != Eigen::Success) return Status::NumericalFailure;
-    t_ = schur_.matrixT();
-    u_ = schur_.matrixU();
-    Index selected = 0;
-    int swaps = 0;
-    const auto stable = [&swaps](const SchurEigenvalue<Scalar>& ev) {
-      ++swaps;
-      return ev.real < Scalar(0);
-    };
-    const Status so = schur_reorder(t_, u_, stable, selected);
-    iters = swaps;
-    if (so != Status::Success) return so;
-    if (selected != n) return Status::NumericalFailure;  // eigenvalues on / near the unit circle
-    (void)nn;
-    // P X1 = X2  <=>  X1' P = X2' (P symmetric).
-    lu_x1_.compute(u_.block(0, 0, n, n).transpose());
-    if (!(lu_x1_.rcond() > Scalar(10) * eps())) return Status::NumericalFailure;
-    tmp_nn_ = u_.block(n, 0, n, n).transpose();
-    pn_ = lu_x1_.solve(tmp_nn_);
-    p_ = pn_.transpose();
-    symmetrize(p_);
-    return all_finite(p_) ? Status::Success : Status::NumericalFailure;
+    const Status st = dense_.schur_solve(iters);  // data loaded by check_inputs
+    if (st != Status::Success) return st;
+    p_ = dense_.p();
+    return Status::Success;
   }
 
   DareSettings<Scalar> settings_;
@@ -650,8 +540,6 @@ class DareSolver {
   StateMat q_;
   InputWeight r_;
   InputMat s_, zero_s_;
-  SqMat<Scalar, NXU> joint_;
-  Eigen::LDLT<SqMat<Scalar, NXU>, Eigen::Lower> ldlt_joint_;
   // working solution and shared temporaries
   StateMat p_, pn_, p_alt_;
   Gain k_;
@@ -664,17 +552,12 @@ class DareSolver {
   bool chol_r_failed_ = false;
   Scalar residual_{0}, rho_{0}, cond_{0};
   // doubling
-  StateMat ak_, g_, h_, w_, v1_, v2_;
-  Eigen::PartialPivLU<StateMat> lu_w_;
-  // Schur
-  SqMat<Scalar, N2> l_, mm_, t_, u_;
-  Eigen::PartialPivLU<SqMat<Scalar, N2>> lu_big_;
-  Eigen::RealSchur<SqMat<Scalar, N2>> schur_;
-  Eigen::PartialPivLU<StateMat> lu_x1_;
-  // stability and PBH
+  StateMat ak_, g_, h_, w_;
+  Mat<Scalar, NX, size_mul(2, NX)> v_;
+  Lu<Scalar, NX> lu_w_;
+  // closed loop; Schur method, PBH test and spectral radius (run-time sized)
   StateMat acl_;
-  Eigen::RealSchur<StateMat> schur_cl_;
-  Mat<Complex, NX, NXU> pbh_;
+  detail::DareDenseWork<Scalar> dense_;
 };
 
 /// \brief One-off DARE solve (allocates a `DareSolver`); see `DareSolver::solve`.

@@ -16,83 +16,16 @@
 #include <random>
 #include <vector>
 
+#include "lqr/lqr_test_util.hpp"
 #include "rtoc/core/allocation_counter.hpp"
-#include "rtoc/core/integrator.hpp"
 #include "rtoc/lqr/dare.hpp"
 #include "rtoc/lqr/lqr.hpp"
 #include "rtoc/lqr/riccati_recursion.hpp"
 #include "rtoc/lqr/schur_reorder.hpp"
-#include "rtoc/models/cartpole.hpp"
-#include "rtoc/models/quadrotor.hpp"
 
 namespace {
 
-using rtoc::DareMethod;
-using rtoc::DareSettings;
-using rtoc::Status;
-using Eigen::MatrixXd;
-using Eigen::VectorXd;
-
-constexpr DareMethod kAllMethods[] = {DareMethod::Automatic, DareMethod::Doubling, DareMethod::Schur,
-                                      DareMethod::Iterative};
-
-template <typename Scalar = double>
-DareSettings<Scalar> with(DareMethod m) {
-  DareSettings<Scalar> s;
-  s.method = m;
-  return s;
-}
-
-template <typename D1, typename D2>
-double rel_err(const Eigen::MatrixBase<D1>& a, const Eigen::MatrixBase<D2>& b) {
-  return double((a - b).norm() / std::max(typename D1::Scalar(1e-300), b.norm()));
-}
-
-// Independent residual of the DARE, computed with an explicit inverse (test only).
-template <typename MA, typename MB, typename MQ, typename MR, typename MS, typename MP>
-double dare_residual(const MA& a, const MB& b, const MQ& q, const MR& r, const MS& s, const MP& p) {
-  const MatrixXd A = a.template cast<double>(), B = b.template cast<double>(), Q = q.template cast<double>(),
-                 R = r.template cast<double>(), S = s.template cast<double>(), P = p.template cast<double>();
-  const MatrixXd G = B.transpose() * P * A + S.transpose();
-  const MatrixXd res = A.transpose() * P * A - P - G.transpose() * (R + B.transpose() * P * B).inverse() * G + Q;
-  return res.norm() / std::max(1.0, P.norm());
-}
-
-double spectral_radius(const MatrixXd& m) {
-  Eigen::EigenSolver<MatrixXd> es(m, false);
-  return es.eigenvalues().cwiseAbs().maxCoeff();
-}
-
-double min_eig_sym(const MatrixXd& m) {
-  Eigen::SelfAdjointEigenSolver<MatrixXd> es(m, Eigen::EigenvaluesOnly);
-  return es.eigenvalues().minCoeff();
-}
-
-struct RandomSystem {
-  MatrixXd A, B, Q, R, S;
-};
-
-// A random (n, m) system with some unstable modes; B is dense Gaussian, so (A, B) is
-// controllable with probability 1. Q = I + C'C / n, R = I + D'D / m are well conditioned.
-RandomSystem random_system(int n, int m, unsigned seed, bool cross = false) {
-  std::mt19937 gen(seed);
-  std::normal_distribution<double> nd(0.0, 1.0);
-  auto randn = [&](int r, int c) {
-    MatrixXd x(r, c);
-    for (int j = 0; j < c; ++j)
-      for (int i = 0; i < r; ++i) x(i, j) = nd(gen);
-    return x;
-  };
-  RandomSystem s;
-  s.A = 1.1 * randn(n, n) / std::sqrt(double(n));
-  s.B = randn(n, m);
-  const MatrixXd c = randn(n, n), d = randn(m, m);
-  s.Q = MatrixXd::Identity(n, n) + c.transpose() * c / n;
-  s.R = MatrixXd::Identity(m, m) + d.transpose() * d / m;
-  s.S = MatrixXd::Zero(n, m);
-  if (cross) s.S = 0.3 * randn(n, m) / std::sqrt(double(n));  // keeps [Q S; S' R] > 0
-  return s;
-}
+using namespace rtoc_test;  // NOLINT: test helpers
 
 // ---------------------------------------------------------------------------------
 // Real Schur reordering
@@ -173,9 +106,9 @@ void check_scalar(DareMethod method, double tol) {
   const double c1 = rv * (1 - av * av) - qv * bv * bv;
   const double p = (-c1 + std::sqrt(c1 * c1 + 4 * bv * bv * qv * rv)) / (2 * bv * bv);
   const double k = av * bv * p / (rv + bv * bv * p);
-  using M1 = Eigen::Matrix<Scalar, 1, 1>;
-  const M1 a = M1::Constant(Scalar(av)), b = M1::Constant(Scalar(bv)), q = M1::Constant(Scalar(qv)),
-           r = M1::Constant(Scalar(rv));
+  using M1 = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  const M1 a = M1::Constant(1, 1, Scalar(av)), b = M1::Constant(1, 1, Scalar(bv)), q = M1::Constant(1, 1, Scalar(qv)),
+           r = M1::Constant(1, 1, Scalar(rv));
   const auto res = rtoc::solve_dare(a, b, q, r, with<Scalar>(method));
   ASSERT_EQ(res.status, Status::Success) << rtoc::to_string(method);
   EXPECT_NEAR(double(res.P(0, 0)), p, tol * p) << rtoc::to_string(method);
@@ -187,11 +120,6 @@ TEST(Dare, ScalarClosedFormDouble) {
   // 1e-13 relative: a few roundings of O(1) numbers; the Iterative method stops at a
   // change of 100 eps with contraction rate (a - bk)^2 = 0.18, so its error is < 1e-13.
   for (DareMethod m : kAllMethods) check_scalar<double>(m, 1e-13);
-}
-
-TEST(Dare, ScalarClosedFormFloat) {
-  // float: eps = 1.2e-7; 2e-5 allows the stopping tolerance (100 eps) plus rounding.
-  for (DareMethod m : kAllMethods) check_scalar<float>(m, 2e-5);
 }
 
 TEST(Dare, DarexJonckheere) {
@@ -294,8 +222,8 @@ TEST(Dare, SingularRSolvedBySchurAndAutomatic) {
   // Scalar with r = 0: P = q and K = a / b exactly (deadbeat). Doubling needs R^-1 and
   // must report NotPositiveDefinite; Schur works on the extended pencil, Iterative needs
   // only R + B'PB > 0; Automatic falls back to Schur. Tolerance 1e-13 (O(eps) data).
-  using M1 = Eigen::Matrix<double, 1, 1>;
-  const M1 a = M1::Constant(2.0), b = M1::Constant(1.0), q = M1::Constant(3.0), r = M1::Zero();
+  const MatrixXd a = MatrixXd::Constant(1, 1, 2.0), b = MatrixXd::Constant(1, 1, 1.0),
+                 q = MatrixXd::Constant(1, 1, 3.0), r = MatrixXd::Zero(1, 1);
   EXPECT_EQ(rtoc::solve_dare(a, b, q, r, with(DareMethod::Doubling)).status, Status::NotPositiveDefinite);
   for (DareMethod m : {DareMethod::Schur, DareMethod::Iterative, DareMethod::Automatic}) {
     const auto res = rtoc::solve_dare(a, b, q, r, with(m));
@@ -311,9 +239,7 @@ TEST(Dare, SingularRMatrixCaseAgreesWithIteration) {
   // (needs R + B'PB > 0 only) to 1e-11 relative (iteration error ~ tol / (1 - rho^2)).
   RandomSystem s = random_system(4, 2, 11);
   s.R << 1, 0, 0, 0;
-  const Eigen::Matrix4d a = s.A, q = s.Q;
-  const Eigen::Matrix<double, 4, 2> b = s.B;
-  const Eigen::Matrix2d r = s.R;
+  const MatrixXd &a = s.A, &q = s.Q, &b = s.B, &r = s.R;
   const auto it = rtoc::solve_dare(a, b, q, r, with(DareMethod::Iterative));
   const auto sc = rtoc::solve_dare(a, b, q, r, with(DareMethod::Schur));
   const auto au = rtoc::solve_dare(a, b, q, r);
@@ -397,82 +323,6 @@ TEST(Dare, CrossTermEqualsTransformedProblem) {
     const auto& res = solver.solve(s.A, s.B, s.Q, s.R, s.S);
     ASSERT_EQ(res.status, Status::Success);
     EXPECT_LT(rel_err(res.P, p_ref), 1e-11) << rtoc::to_string(m);
-  }
-}
-
-TEST(Dare, CartPoleAndQuadrotorLinearisations) {
-  // The benchmark problems: residual <= 1e-13 relative for Doubling and Schur and the
-  // methods agree to 1e-10 (cond(P) ~ 1e5 for the cart-pole).
-  using CP = rtoc::models::CartPole<double>;
-  rtoc::Rk4<CP> rk(CP{}, 0.02);
-  CP::State x0(0, M_PI, 0, 0), xn;
-  CP::StateJacobian a;
-  CP::InputJacobian b;
-  ASSERT_EQ(rk.step(x0, CP::Input::Zero(), xn, a, b), Status::Success);
-  const Eigen::Matrix4d q = Eigen::Vector4d(10, 10, 1, 1).asDiagonal();
-  const Eigen::Matrix<double, 1, 1> r = Eigen::Matrix<double, 1, 1>::Constant(0.1);
-  rtoc::DareSolver<double, 4, 1> s4;
-  std::vector<Eigen::Matrix4d> ps;
-  for (DareMethod m : {DareMethod::Doubling, DareMethod::Schur, DareMethod::Iterative}) {
-    s4.set_settings(with(m));
-    const auto& res = s4.solve(a, b, q, r);
-    ASSERT_EQ(res.status, Status::Success) << rtoc::to_string(m);
-    if (m != DareMethod::Iterative) EXPECT_LT(res.residual, 1e-13) << rtoc::to_string(m);
-    ps.push_back(res.P);
-  }
-  EXPECT_LT(rel_err(ps[0], ps[1]), 1e-10);
-  EXPECT_LT(rel_err(ps[2], ps[1]), 1e-9);  // iteration: slow mode, rho^2 ~ 0.99
-
-  using Quad = rtoc::models::Quadrotor<double>;
-  Quad quad;
-  rtoc::Rk4<Quad> rq(quad, 0.05);
-  Quad::State xq = quad.hover_state(), xqn;
-  rtoc::Rk4<Quad>::TangentJacobian aq;
-  rtoc::Rk4<Quad>::TangentInputJacobian bq;
-  ASSERT_EQ(rq.step_tangent(xq, quad.hover_input(), xqn, aq, bq), Status::Success);
-  const Eigen::Matrix<double, 12, 12> qq = Eigen::Matrix<double, 12, 12>::Identity();
-  const Eigen::Matrix4d rr = 0.1 * Eigen::Matrix4d::Identity();
-  rtoc::DareSolver<double, 12, 4> s12;
-  s12.set_settings(with(DareMethod::Doubling));
-  const Eigen::Matrix<double, 12, 12> pd = s12.solve(aq, bq, qq, rr).P;
-  EXPECT_EQ(s12.result().status, Status::Success);
-  EXPECT_LT(s12.result().residual, 1e-13);
-  s12.set_settings(with(DareMethod::Schur));
-  const auto& rs = s12.solve(aq, bq, qq, rr);
-  ASSERT_EQ(rs.status, Status::Success);
-  EXPECT_LT(rs.residual, 1e-13);
-  EXPECT_LT(rel_err(pd, rs.P), 1e-10);
-}
-
-TEST(Dare, FixedAndDynamicSizesAgree) {
-  // Same algorithm, different Eigen kernels (vectorised fixed-size vs generic):
-  // agreement to 1e-13 relative, i.e. rounding level.
-  const RandomSystem s = random_system(4, 2, 3, true);
-  for (DareMethod m : kAllMethods) {
-    rtoc::DareSolver<double, 4, 2> fixed(with(m));
-    rtoc::DareSolver<double, rtoc::Dynamic, rtoc::Dynamic> dyn(with(m), 4, 2);
-    const auto& rf = fixed.solve(s.A, s.B, s.Q, s.R, s.S);
-    const auto& rd = dyn.solve(s.A, s.B, s.Q, s.R, s.S);
-    ASSERT_EQ(rf.status, Status::Success);
-    ASSERT_EQ(rd.status, Status::Success);
-    EXPECT_LT(rel_err(rf.P, rd.P), 1e-13) << rtoc::to_string(m);
-    EXPECT_LT(rel_err(rf.K, rd.K), 1e-13) << rtoc::to_string(m);
-    EXPECT_EQ(rf.iterations, rd.iterations);
-  }
-}
-
-TEST(Dare, FloatMatchesDouble) {
-  // float instantiation on a 4x2 random system: relative error vs the double solution
-  // <= 1e-4 (cond(P) ~ 1e2 times float eps 1.2e-7, with margin); residual <= 1e-5.
-  const RandomSystem s = random_system(4, 2, 21);
-  rtoc::DareSolver<double, 4, 2> sd(with(DareMethod::Schur));
-  const Eigen::Matrix4d pref = sd.solve(s.A, s.B, s.Q, s.R).P;
-  for (DareMethod m : kAllMethods) {
-    rtoc::DareSolver<float, 4, 2> sf(with<float>(m));
-    const auto& rf = sf.solve(s.A.cast<float>(), s.B.cast<float>(), s.Q.cast<float>(), s.R.cast<float>());
-    ASSERT_EQ(rf.status, Status::Success) << rtoc::to_string(m);
-    EXPECT_LT(rel_err(rf.P.cast<double>(), pref), 1e-4) << rtoc::to_string(m);
-    EXPECT_LT(rf.residual, 1e-5f) << rtoc::to_string(m);
   }
 }
 
@@ -694,38 +544,6 @@ TEST_F(DareRejects, InvalidSettings) {
 // Zero allocation
 // ---------------------------------------------------------------------------------
 
-TEST(DareAllocation, SolveAllocatesNothingForFixedSizes) {
-  const RandomSystem s = random_system(4, 1, 8, true);
-  const Eigen::Matrix4d a = s.A, q = s.Q;
-  const Eigen::Matrix<double, 4, 1> b = s.B, sx = s.S;
-  const Eigen::Matrix<double, 1, 1> r = s.R;
-  for (DareMethod m : kAllMethods) {
-    rtoc::DareSolver<double, 4, 1> solver(with(m));
-    rtoc::testing::AllocationScope scope;
-    const Status st = solver.solve(a, b, q, r, sx).status;
-    EXPECT_EQ(scope.allocations(), 0u) << rtoc::to_string(m);
-    EXPECT_EQ(st, Status::Success);
-  }
-  // 12x4 (Schur pencil 28x28) and the failure path with the PBH test.
-  const RandomSystem s12 = random_system(12, 4, 12);
-  const Eigen::Matrix<double, 12, 12> a12 = s12.A, q12 = s12.Q;
-  const Eigen::Matrix<double, 12, 4> b12 = s12.B;
-  const Eigen::Matrix4d r12 = s12.R;
-  rtoc::DareSolver<double, 12, 4> solver12(with(DareMethod::Schur));
-  Eigen::Matrix<double, 12, 12> a_bad = a12;
-  a_bad.row(0).setZero();
-  a_bad.col(0).setZero();
-  a_bad(0, 0) = 2.0;
-  Eigen::Matrix<double, 12, 4> b_bad = b12;
-  b_bad.row(0).setZero();  // mode 2 uncontrollable
-  rtoc::testing::AllocationScope scope;
-  const Status ok = solver12.solve(a12, b12, q12, r12).status;
-  const Status bad = solver12.solve(a_bad, b_bad, q12, r12).status;
-  EXPECT_EQ(scope.allocations(), 0u);
-  EXPECT_EQ(ok, Status::Success);
-  EXPECT_EQ(bad, Status::NotStabilizable);
-}
-
 // ---------------------------------------------------------------------------------
 // Finite-horizon Riccati recursion
 // ---------------------------------------------------------------------------------
@@ -739,7 +557,7 @@ std::vector<Stage32> random_stages(int n_stages, unsigned seed) {
     for (Eigen::Index j = 0; j < m.cols(); ++j)
       for (Eigen::Index i = 0; i < m.rows(); ++i) m(i, j) = nd(gen);
   };
-  std::vector<Stage32> st(std::size_t(n_stages), Stage32());
+  std::vector<Stage32> st(static_cast<std::size_t>(n_stages), Stage32{});
   for (auto& s : st) {
     fill(s.A);
     fill(s.B);
@@ -835,16 +653,14 @@ TEST(FiniteHorizonLqr, ConvergesToDareAsHorizonGrows) {
   // Time-invariant data, Qf = 0: ||P_0(N) - P_dare|| decreases monotonically and is
   // below 1e-10 relative at N = 200 (rate rho(A-BK)^2 <= 0.9 per stage for this system).
   const RandomSystem s = random_system(4, 2, 31);
-  const Eigen::Matrix4d a = s.A, q = s.Q;
-  const Eigen::Matrix<double, 4, 2> b = s.B, sx = s.S;
-  const Eigen::Matrix2d r = s.R;
+  const MatrixXd &a = s.A, &q = s.Q, &b = s.B, &sx = s.S, &r = s.R;
   const auto dare = rtoc::solve_dare(a, b, q, r);
   ASSERT_EQ(dare.status, Status::Success);
   ASSERT_LT(dare.spectral_radius, 0.95);
   double prev = 1e300;
   for (int n_h : {1, 2, 5, 10, 20, 50, 200}) {
-    rtoc::FiniteHorizonLqr<double, 4, 2> lqr(n_h);
-    ASSERT_EQ(lqr.solve_time_invariant(a, b, q, r, sx, Eigen::Matrix4d::Zero()), Status::Success);
+    rtoc::FiniteHorizonLqr<double, rtoc::Dynamic, rtoc::Dynamic> lqr(n_h, 4, 2);
+    ASSERT_EQ(lqr.solve_time_invariant(a, b, q, r, sx, MatrixXd::Zero(4, 4)), Status::Success);
     const double err = rel_err(lqr.P(0), dare.P);
     EXPECT_LE(err, prev) << n_h;
     prev = err;
