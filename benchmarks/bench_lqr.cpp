@@ -114,8 +114,9 @@ void Quadrotor_Schur_Dynamic(benchmark::State& st) {
 }
 BENCHMARK(Quadrotor_Schur_Dynamic);
 
-// Scaling series: fixed sizes up to n = 24, Dynamic for all n (fixed n = 64 would exceed
-// Eigen's 128 KiB fixed-size object limit for the 160 x 160 pencil).
+// Scaling series: Dynamic for all n, fixed sizes for n = 8 and 16 (each fixed size is
+// a separate instantiation of the solver's hot path; the Schur part is run-time sized
+// in every case).
 template <int N>
 void Scaling_Fixed_Doubling(benchmark::State& st) {
   static const auto p = random_problem<N, N / 2>(N, N / 2);
@@ -127,14 +128,10 @@ void Scaling_Fixed_Schur(benchmark::State& st) {
   run(st, p, DareMethod::Schur);
 }
 // (a subset of the n values keeps the compile time of this binary moderate)
-BENCHMARK_TEMPLATE(Scaling_Fixed_Doubling, 2);
 BENCHMARK_TEMPLATE(Scaling_Fixed_Doubling, 8);
 BENCHMARK_TEMPLATE(Scaling_Fixed_Doubling, 16);
-BENCHMARK_TEMPLATE(Scaling_Fixed_Doubling, 24);
-BENCHMARK_TEMPLATE(Scaling_Fixed_Schur, 2);
 BENCHMARK_TEMPLATE(Scaling_Fixed_Schur, 8);
 BENCHMARK_TEMPLATE(Scaling_Fixed_Schur, 16);
-BENCHMARK_TEMPLATE(Scaling_Fixed_Schur, 24);
 
 void Scaling_Dynamic(benchmark::State& st) {
   const int n = int(st.range(0));

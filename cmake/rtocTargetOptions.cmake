@@ -23,7 +23,10 @@ function(rtoc_fast_target target)
       # _mm512_undefined_*() idiom (GCC bug 105593), depending on the optimisation
       # level; both warnings stay on for the test builds, which never use -march.
       if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-        target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized)
+        # -Warray-bounds: the same headers, inlined into Eigen's bounded-size (MaxRows 4)
+        # work matrices, are reported as out of bounds for the unused upper lanes.
+        target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized
+                                                 -Wno-array-bounds)
       endif()
     endif()
   endif()

@@ -173,6 +173,40 @@ TEST(Ldlt, SolvesIndefiniteAndCountsInertia) {
   EXPECT_EQ(ldlt.compute(singular), Status::InvalidInput);
 }
 
+TEST(Lu, SolvesGeneralSystemsLikeFullPivotingLu) {
+  // Reference: Eigen's FullPivLU (a different pivoting strategy and code path). A
+  // random 7x7 matrix with a zero leading entry (forces a row interchange); cond ~ 1e2,
+  // so 1e-12 relative is ~50x the expected rounding error. Column- and row-major RHS.
+  Eigen::Matrix<double, 7, 7> a = Eigen::Matrix<double, 7, 7>::Random();
+  a(0, 0) = 0.0;
+  const Eigen::Matrix<double, 7, 3> b = Eigen::Matrix<double, 7, 3>::Random();
+  const Eigen::Matrix<double, 7, 3> ref = a.fullPivLu().solve(b);
+  rtoc::Lu<double, 7> lu;
+  ASSERT_EQ(lu.compute(a), Status::Success);
+  Eigen::Matrix<double, 7, 3> x = b;
+  lu.solve_in_place(x);
+  EXPECT_LT((x - ref).norm(), 1e-12 * ref.norm());
+  Eigen::Matrix<double, 7, 3, Eigen::RowMajor> xr = b;
+  lu.solve_in_place(xr);
+  EXPECT_LT((Eigen::Matrix<double, 7, 3>(xr) - ref).norm(), 1e-12 * ref.norm());
+  // pivot ratio: exactly 1 for the identity, <= 1/cond for a graded diagonal
+  ASSERT_EQ(lu.compute(Eigen::Matrix<double, 7, 7>::Identity()), Status::Success);
+  EXPECT_EQ(lu.pivot_ratio(), 1.0);
+  rtoc::Lu<double, rtoc::Dynamic> dyn(3);
+  ASSERT_EQ(dyn.compute(Eigen::Vector3d(1, 1e-3, 1e-9).asDiagonal().toDenseMatrix()), Status::Success);
+  EXPECT_DOUBLE_EQ(dyn.pivot_ratio(), 1e-9);
+}
+
+TEST(Lu, ReportsSingularAndNonFinite) {
+  Eigen::Matrix3d a;
+  a << 1, 2, 3, 2, 4, 6, 0, 1, 1;  // rows 1 and 2 dependent: exact zero pivot
+  rtoc::Lu<double, 3> lu;
+  EXPECT_EQ(lu.compute(a), Status::NumericalFailure);
+  EXPECT_EQ(lu.pivot_ratio(), 0.0);
+  a << 1, 0, 0, 0, std::numeric_limits<double>::quiet_NaN(), 0, 0, 0, 1;
+  EXPECT_EQ(lu.compute(a), Status::NumericalFailure);
+}
+
 // The counter must see both operator new and Eigen's malloc-based dynamic storage;
 // otherwise every zero-allocation test in the suite could not fail.
 TEST(AllocationCounter, SeesNewAndEigenMallocs) {

@@ -243,7 +243,7 @@ class Lu {
 
   Lu() : Lu(N == Dynamic ? 0 : N) {}
   /// \param[in] n run-time size; allocates once.
-  explicit Lu(Index n) : lu_(n, n), perm_(n), n_(n) {
+  explicit Lu(Index n) : lu_(n, n), mult_(n), perm_(n), n_(n) {
     assert((N == Dynamic || n == N) && "Lu: size mismatch");
     lu_.setZero();
   }
@@ -272,10 +272,17 @@ class Lu {
       lo = std::min(lo, best);
       hi = std::max(hi, best);
       const Scalar inv = Scalar(1) / lu_(k, k);
-      const Index rest = n_ - k - 1;
-      if (rest == 0) continue;
-      lu_.col(k).tail(rest) *= inv;
-      lu_.bottomRightCorner(rest, rest).noalias() -= lu_.col(k).tail(rest) * lu_.row(k).tail(rest);
+      if (k + 1 == n_) continue;
+      lu_.col(k).tail(n_ - k - 1) *= inv;
+      // Trailing update column by column on full-length columns with the multiplier
+      // column zeroed above row k: fixed-size vector operations instead of shrinking
+      // blocks (3x the flops of the triangle, but faster at these sizes).
+      mult_ = lu_.col(k);
+      mult_.head(k + 1).setZero();
+      for (Index j = k + 1; j < n_; ++j) {
+        const Scalar ukj = lu_(k, j);
+        if (ukj != Scalar(0)) lu_.col(j) -= ukj * mult_;
+      }
     }
     ratio_ = hi > Scalar(0) ? lo / hi : Scalar(0);
     valid_ = true;
@@ -287,13 +294,21 @@ class Lu {
   void solve_in_place(Eigen::MatrixBase<Derived>& b) const {
     assert(valid_ && "Lu::solve_in_place called without a valid factorisation");
     assert(b.rows() == n_ && "Lu::solve_in_place: size mismatch");
+    // Row operations only: with a row-major B every update is one contiguous vector
+    // operation over the k right-hand sides (the layout the DARE doubling uses).
     for (Index k = 0; k < n_; ++k)
       if (perm_(k) != k) b.row(k).swap(b.row(perm_(k)));
     for (Index k = 0; k + 1 < n_; ++k)  // L y = P b (unit lower)
-      b.bottomRows(n_ - k - 1).noalias() -= lu_.col(k).tail(n_ - k - 1) * b.row(k);
+      for (Index i = k + 1; i < n_; ++i) {
+        const Scalar l = lu_(i, k);
+        if (l != Scalar(0)) b.row(i) -= l * b.row(k);
+      }
     for (Index k = n_ - 1; k >= 0; --k) {  // U x = y
-      b.row(k) /= lu_(k, k);
-      if (k > 0) b.topRows(k).noalias() -= lu_.col(k).head(k) * b.row(k);
+      b.row(k) *= Scalar(1) / lu_(k, k);
+      for (Index i = 0; i < k; ++i) {
+        const Scalar u = lu_(i, k);
+        if (u != Scalar(0)) b.row(i) -= u * b.row(k);
+      }
     }
   }
   template <typename Derived>
@@ -310,6 +325,7 @@ class Lu {
 
  private:
   Matrix lu_;
+  Vec<Scalar, N> mult_;
   Eigen::Matrix<int, N, 1> perm_;
   Index n_;
   Scalar ratio_{0};

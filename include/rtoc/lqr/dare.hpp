@@ -185,8 +185,10 @@ struct DareResult {
 /// \brief DARE solver for repeated, allocation-free use (see file comment for the math).
 ///
 /// All workspace is allocated in the constructor; `solve()` allocates nothing for
-/// fixed sizes. For Dynamic sizes Eigen's RealSchur allocates a small temporary inside
-/// its Hessenberg step, so only fixed sizes are allocation-free (tested).
+/// fixed sizes (tested). The Schur method, PSD/PBH tests and rho(A - BK) run on the
+/// run-time-sized `detail::DareDenseWork` (dare_schur.hpp) in every case, so that each
+/// (NX, NU) instantiation compiles only the small fixed-size hot path. With Dynamic NU
+/// the condition estimate (`LLT::rcond`) allocates.
 /// Not thread-safe; use one solver per thread.
 ///
 /// \tparam Scalar float or double
@@ -553,7 +555,8 @@ class DareSolver {
   Scalar residual_{0}, rho_{0}, cond_{0};
   // doubling
   StateMat ak_, g_, h_, w_;
-  Mat<Scalar, NX, size_mul(2, NX)> v_;
+  // [W^-1 A, W^-1 G], row-major so that the LU's row operations are contiguous
+  Eigen::Matrix<Scalar, NX, size_mul(2, NX), Eigen::RowMajor> v_;
   Lu<Scalar, NX> lu_w_;
   // closed loop; Schur method, PBH test and spectral radius (run-time sized)
   StateMat acl_;
