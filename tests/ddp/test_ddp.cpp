@@ -18,6 +18,7 @@
 #include "rtoc/ddp/ilqr.hpp"
 #include "rtoc/ddp/problem.hpp"
 #include "rtoc/ddp/quadratic_cost.hpp"
+#include "rtoc/lqr/riccati_recursion.hpp"
 #include "rtoc/models/cartpole.hpp"
 #include "rtoc/models/double_integrator.hpp"
 #include "rtoc/models/quadrotor.hpp"
@@ -451,6 +452,45 @@ TEST(Ilqr, LqProblemOneIterationMatchesDenseKkt) {
     err = std::max(err, (solver.states()[std::size_t(k)] - xs_ref[std::size_t(k)]).lpNorm<Eigen::Infinity>());
   EXPECT_LE(err, 1e-9);
   std::printf("[ LQ ] one iteration, max |w - w_kkt| = %.3e\n", err);
+}
+
+TEST(Ilqr, LqProblemMatchesFiniteHorizonRiccatiRecursion) {
+  // Second independent reference: rtoc::FiniteHorizonLqr (lqr module, its own backward
+  // pass with affine terms) on the same LQ problem in its 1/2-scaled form,
+  // Q_lqr = 2Q, q_k = -2Q xref_k, R_lqr = 2R, r_k = -2R uref_k, Qf_lqr = 2Qf,
+  // qf = -2Qf xref_N, with the exact discretisation of lq_kkt(). The rollout of
+  // u_k = -(K_k x_k + d_k) from x0 must reproduce the iLQR plan; 1e-10 because both are
+  // the same Riccati recursion in exact arithmetic, computed by different code.
+  const DIProblem p = lq_problem();
+  rtoc::IlqrSettings<double> s;
+  s.lambda_init = 0;
+  rtoc::IlqrSolver<DIProblem, kLqN> solver(p, s);
+  ASSERT_EQ(solver.solve(kLqX0, std::vector<Eigen::Vector2d>(kLqN, Eigen::Vector2d::Zero())).status,
+            Status::Success);
+  std::vector<rtoc::LqrStage<double, 4, 2>> stages(static_cast<std::size_t>(kLqN));
+  for (Index k = 0; k < kLqN; ++k) {
+    auto& st = stages[std::size_t(k)];
+    st.A.setIdentity();
+    st.A.topRightCorner<2, 2>() = kLqDt * Eigen::Matrix2d::Identity();
+    st.B << 0.5 * kLqDt * kLqDt * Eigen::Matrix2d::Identity(), kLqDt * Eigen::Matrix2d::Identity();
+    st.Q = 2 * p.cost.q();
+    st.R = 2 * p.cost.r();
+    st.q = -2 * p.cost.q() * p.cost.state_reference(k);
+    st.r = -2 * p.cost.r() * p.cost.input_reference(k);
+  }
+  rtoc::FiniteHorizonLqr<double, 4, 2> lqr(kLqN);
+  ASSERT_EQ(lqr.solve(stages, Eigen::Matrix4d(2 * p.cost.qf()),
+                      Eigen::Vector4d(-2 * p.cost.qf() * p.cost.state_reference(kLqN))),
+            Status::Success);
+  Eigen::Vector4d x = kLqX0;
+  double err = 0;
+  for (Index k = 0; k < kLqN; ++k) {
+    const Eigen::Vector2d u = -(lqr.K(k) * x + lqr.d(k));
+    err = std::max(err, (u - solver.inputs()[std::size_t(k)]).lpNorm<Eigen::Infinity>());
+    x = stages[std::size_t(k)].A * x + stages[std::size_t(k)].B * u;
+  }
+  err = std::max(err, (x - solver.states()[std::size_t(kLqN)]).lpNorm<Eigen::Infinity>());
+  EXPECT_LE(err, 1e-10);
 }
 
 TEST(Ilqr, LqProblemDefaultRegularisationConvergesToKkt) {

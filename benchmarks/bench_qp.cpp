@@ -1,7 +1,7 @@
 // Riccati OCP-QP interior point (rtoc::RiccatiIpm) vs the dense-KKT baseline on the
 // issue's problems: cart-pole at upright (nx=4, nu=1, N=50), hover quadrotor (nx=12 tangent,
 // nu=4, N=20), their unconstrained versions, one Riccati factorisation + solve, and the
-// scaling series nx in {4..32}, nu = nx/2, N = 20. Counters: IPM iterations, p99 of the
+// scaling series nx in {4..32}, nu = nx/2, N = 20 (Dynamic sizes). Counters: IPM iterations, p99 of the
 // per-solve wall time (us), analytic flops of one Riccati factorisation + solve.
 #include <benchmark/benchmark.h>
 
@@ -79,21 +79,32 @@ Qp<12, 4, 20> quadrotor_qp(bool boxed) {
   return qp;
 }
 
-template <int NX, int NU, int N>
-Qp<NX, NU, N> scaling_qp(bool boxed) {
-  std::mt19937 gen(42 + NX);
+using DynQp = rtoc::OcpQp<double, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic>;
+
+/// Scaling series problem (Dynamic sizes: one instantiation for the whole series).
+/// Random A scaled to spectral radius 1, random B, Q = I, R = 0.1 I, N = 20.
+DynQp scaling_qp(int nx, bool boxed) {
+  const int nu = nx / 2, n = 20;
+  std::mt19937 gen(unsigned(42 + nx));
   std::normal_distribution<double> nd(0, 1);
-  rtoc::SqMat<double, NX> A;
-  rtoc::Mat<double, NX, NU> B;
-  for (Index i = 0; i < NX; ++i)
-    for (Index j = 0; j < NX; ++j) A(i, j) = nd(gen);
-  for (Index i = 0; i < NX; ++i)
-    for (Index j = 0; j < NU; ++j) B(i, j) = nd(gen);
-  A /= A.eigenvalues().cwiseAbs().maxCoeff();
-  Qp<NX, NU, N> qp;
-  set_weights<NX, NU, N>(qp, A, B, rtoc::Vec<double, NX>::Ones(), 0.1,
-                         boxed ? 0.5 : std::numeric_limits<double>::infinity());
-  for (Index i = 0; i < NX; ++i) qp.x0(i) = 2 * nd(gen);
+  Eigen::MatrixXd a(nx, nx), b(nx, nu);
+  for (Index i = 0; i < nx; ++i)
+    for (Index j = 0; j < nx; ++j) a(i, j) = nd(gen);
+  for (Index i = 0; i < nx; ++i)
+    for (Index j = 0; j < nu; ++j) b(i, j) = nd(gen);
+  a /= a.eigenvalues().cwiseAbs().maxCoeff();
+  DynQp qp(n, nx, nu, 0);
+  const double umax = boxed ? 0.5 : std::numeric_limits<double>::infinity();
+  for (Index k = 0; k <= n; ++k) {
+    auto& st = qp[k];
+    st.A = a;
+    st.B = b;
+    st.Q.setIdentity();
+    st.R = 0.1 * Eigen::MatrixXd::Identity(nu, nu);
+    st.lbu.setConstant(-umax);
+    st.ubu.setConstant(umax);
+  }
+  for (Index i = 0; i < nx; ++i) qp.x0(i) = 2 * nd(gen);
   return qp;
 }
 
@@ -194,14 +205,12 @@ void riccati_pass(benchmark::State& st, const Qp<NX, NU, N>& qp) {
 void BM_CartPole_RiccatiPass(benchmark::State& st) { riccati_pass<4, 1, 50>(st, cartpole_qp(true)); }
 void BM_Quadrotor_RiccatiPass(benchmark::State& st) { riccati_pass<12, 4, 20>(st, quadrotor_qp(true)); }
 
-template <int NX>
 void BM_Scaling(benchmark::State& st) {
-  constexpr int NU = NX / 2;
-  const bool boxed = st.range(0) != 0;
-  static const auto qb = scaling_qp<NX, NU, 20>(true);
-  static const auto qf = scaling_qp<NX, NU, 20>(false);
-  static rtoc::RiccatiIpm<double, NX, NU, 0, 20> solver;
-  run_solver(st, solver, boxed ? qb : qf, riccati_flops(NX, NU, 20));
+  const int nx = int(st.range(0));
+  const bool boxed = st.range(1) != 0;
+  const DynQp qp = scaling_qp(nx, boxed);
+  rtoc::RiccatiIpm<double, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic> solver({}, 20, nx, nx / 2, 0);
+  run_solver(st, solver, qp, riccati_flops(nx, nx / 2, 20));
 }
 
 BENCHMARK(BM_CartPoleBoxed_Riccati);
@@ -213,12 +222,7 @@ BENCHMARK(BM_QuadrotorBoxed_Riccati);
 BENCHMARK(BM_QuadrotorBoxed_Dense);
 BENCHMARK(BM_QuadrotorUnconstrained_Riccati);
 BENCHMARK(BM_Quadrotor_RiccatiPass);
-BENCHMARK_TEMPLATE(BM_Scaling, 4)->ArgName("boxed")->Arg(0)->Arg(1);
-BENCHMARK_TEMPLATE(BM_Scaling, 8)->ArgName("boxed")->Arg(0)->Arg(1);
-BENCHMARK_TEMPLATE(BM_Scaling, 12)->ArgName("boxed")->Arg(0)->Arg(1);
-BENCHMARK_TEMPLATE(BM_Scaling, 16)->ArgName("boxed")->Arg(0)->Arg(1);
-BENCHMARK_TEMPLATE(BM_Scaling, 24)->ArgName("boxed")->Arg(0)->Arg(1);
-BENCHMARK_TEMPLATE(BM_Scaling, 32)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK(BM_Scaling)->ArgsProduct({{4, 8, 12, 16, 24, 32}, {0, 1}})->ArgNames({"nx", "boxed"});
 
 }  // namespace
 
