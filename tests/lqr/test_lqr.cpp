@@ -4,7 +4,7 @@
 // References used: closed forms (scalar DARE, A = 0), the DAREX examples with known
 // exact solutions (Benner, Laub & Mehrmann, "A collection of benchmark examples for
 // the numerical solution of algebraic Riccati equations II: discrete-time case",
-// TU Chemnitz SPC 95_23, 1995: Ex. 1.? Jonckheere and Laub), cross-checks between the
+// TU Chemnitz SPC 95_23, 1995: the Jonckheere and Laub examples), cross-checks between the
 // three algorithms (which share no iteration code), Eigen's EigenSolver for
 // closed-loop eigenvalues, explicit-inverse formulas, and a dense batch solution of
 // the finite-horizon problem obtained by exact second differences of its cost.
