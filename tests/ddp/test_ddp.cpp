@@ -390,15 +390,21 @@ DIProblem lq_problem() {
 
 const Eigen::Vector4d kLqX0(0.3, 0.2, -0.1, 0.4);
 
+// Exact discretisation of the LQ double integrator: A = [I hI; 0 I], B = [h^2/2 I; h I].
+void lq_discretisation(Eigen::Matrix4d& a, Eigen::Matrix<double, 4, 2>& b) {
+  a.setIdentity();
+  a.topRightCorner<2, 2>() = kLqDt * Eigen::Matrix2d::Identity();
+  b << 0.5 * kLqDt * kLqDt * Eigen::Matrix2d::Identity(), kLqDt * Eigen::Matrix2d::Identity();
+}
+
 // Dense KKT system of the same LQ problem, with the exact discretisation written out:
 // A = [I hI; 0 I], B = [h^2/2 I; h I]. Unknowns w = (x_0..x_N, u_0..u_{N-1}).
 void lq_kkt(const DIProblem& p, std::vector<Eigen::Vector4d>& xs, std::vector<Eigen::Vector2d>& us) {
   const Index nx = 4, nu = 2, n = kLqN;
   const Index nw = (n + 1) * nx + n * nu, nc = (n + 1) * nx;
-  Eigen::Matrix4d a = Eigen::Matrix4d::Identity();
-  a.topRightCorner<2, 2>() = kLqDt * Eigen::Matrix2d::Identity();
+  Eigen::Matrix4d a;
   Eigen::Matrix<double, 4, 2> b;
-  b << 0.5 * kLqDt * kLqDt * Eigen::Matrix2d::Identity(), kLqDt * Eigen::Matrix2d::Identity();
+  lq_discretisation(a, b);
   Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(nw + nc, nw + nc);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(nw + nc);
   auto xi = [&](Index k) { return k * nx; };
@@ -458,7 +464,7 @@ TEST(Ilqr, LqProblemMatchesFiniteHorizonRiccatiRecursion) {
   // Second independent reference: rtoc::FiniteHorizonLqr (lqr module, its own backward
   // pass with affine terms) on the same LQ problem in its 1/2-scaled form,
   // Q_lqr = 2Q, q_k = -2Q xref_k, R_lqr = 2R, r_k = -2R uref_k, Qf_lqr = 2Qf,
-  // qf = -2Qf xref_N, with the exact discretisation of lq_kkt(). The rollout of
+  // qf = -2Qf xref_N, with the exact discretisation lq_discretisation(). The rollout of
   // u_k = -(K_k x_k + d_k) from x0 must reproduce the iLQR plan; 1e-10 because both are
   // the same Riccati recursion in exact arithmetic, computed by different code.
   const DIProblem p = lq_problem();
@@ -470,9 +476,7 @@ TEST(Ilqr, LqProblemMatchesFiniteHorizonRiccatiRecursion) {
   std::vector<rtoc::LqrStage<double, 4, 2>> stages(static_cast<std::size_t>(kLqN));
   for (Index k = 0; k < kLqN; ++k) {
     auto& st = stages[std::size_t(k)];
-    st.A.setIdentity();
-    st.A.topRightCorner<2, 2>() = kLqDt * Eigen::Matrix2d::Identity();
-    st.B << 0.5 * kLqDt * kLqDt * Eigen::Matrix2d::Identity(), kLqDt * Eigen::Matrix2d::Identity();
+    lq_discretisation(st.A, st.B);
     st.Q = 2 * p.cost.q();
     st.R = 2 * p.cost.r();
     st.q = -2 * p.cost.q() * p.cost.state_reference(k);

@@ -258,7 +258,7 @@ class DareSolver {
     switch (settings_.method) {
       case DareMethod::Iterative: st = solve_iterative(a, b, iters); break;
       case DareMethod::Doubling: st = solve_doubling(a, b, iters); break;
-      case DareMethod::Schur: st = solve_schur(a, b, iters); break;
+      case DareMethod::Schur: st = solve_schur(iters); break;
       case DareMethod::Automatic: {
         used = DareMethod::Doubling;
         st = solve_doubling(a, b, iters);
@@ -273,7 +273,7 @@ class DareSolver {
         if (have_doubling) p_alt_ = p_;
         const Scalar res_doubling = residual_, rho_doubling = rho_, cond_doubling = cond_;
         int iters_schur = 0;
-        Status st_schur = solve_schur(a, b, iters_schur);
+        Status st_schur = solve_schur(iters_schur);
         if (st_schur == Status::Success) st_schur = finish(a, b);
         if (st_schur == Status::Success && (!have_doubling || residual_ <= res_doubling)) {
           result_.method = DareMethod::Schur;
@@ -292,13 +292,13 @@ class DareSolver {
         }
         result_.method = DareMethod::Schur;
         result_.iterations = iters_schur;
-        return fail(failure_status(a, b, st_schur));
+        return fail(failure_status(st_schur));
       }
     }
     result_.method = used;
     result_.iterations = iters;
     if (st == Status::Success) st = finish(a, b);
-    if (st != Status::Success) return fail(failure_status(a, b, st));
+    if (st != Status::Success) return fail(failure_status(st));
     return commit();
   }
 
@@ -438,15 +438,12 @@ class DareSolver {
     return Status::Success;
   }
 
-  /// PBH test (see detail::DareDenseWork::stabilizable).
-  RTOC_LQR_NOINLINE bool stabilizable(const StateMat& /*a*/, const InputMat& /*b*/) {
-    return dense_.stabilizable(settings_.rank_tolerance);  // a, b loaded by check_inputs
-  }
-
-  Status failure_status(const StateMat& a, const InputMat& b, Status st) {
+  /// Status after a failed method: NotStabilizable when the PBH test
+  /// (detail::DareDenseWork::stabilizable, on the A, B loaded by check_inputs) fails.
+  Status failure_status(Status st) {
     // NotPositiveDefinite from R (Doubling) is a property of the data, not of (A, B).
     if (st == Status::InvalidInput || (st == Status::NotPositiveDefinite && chol_r_failed_)) return st;
-    return stabilizable(a, b) ? st : Status::NotStabilizable;
+    return dense_.stabilizable(settings_.rank_tolerance) ? st : Status::NotStabilizable;
   }
 
   // ---- Iterative ---------------------------------------------------------------
@@ -525,7 +522,7 @@ class DareSolver {
   }
 
   // ---- Schur (Cayley-transformed extended pencil, run-time-sized) -----------------
-  RTOC_LQR_NOINLINE Status solve_schur(const StateMat& /*a*/, const InputMat& /*b*/, int& iters) {
+  RTOC_LQR_NOINLINE Status solve_schur(int& iters) {
     iters = 0;
     chol_r_failed_ = false;
     const Status st = dense_.schur_solve(iters);  // data loaded by check_inputs

@@ -74,7 +74,7 @@ class DareDenseWork {
         a_(n, n), b_(n, m), q_(n, n), r_(m, m), s_(n, m), p_(n, n), acl_(n, n),
         l_(2 * n + m, 2 * n + m), mm_(2 * n + m, 2 * n + m), t_(2 * n + m, 2 * n + m),
         u_(2 * n + m, 2 * n + m), lu_big_(2 * n + m), hess_(2 * n + m), schur_(2 * n + m), lu_x1_(n),
-        x2t_(n, n), hess_n_(n), schur_n_(n), work_(2 * n + m), joint_(n + m, n + m), done_(n + m),
+        x2t_(n, n), hess_n_(n), schur_n_(n), work_(2 * n + m), eig_(n), joint_(n + m, n + m), done_(n + m),
         pbh_(n, n + m) {
     a_.setZero();
     b_.setZero();
@@ -206,26 +206,11 @@ class DareDenseWork {
   /// \param[out] rho spectral radius, written on Success
   /// \return Success or NumericalFailure (QR iteration did not converge)
   Status spectral_radius(Scalar& rho) {
-    x2t_ = acl_;
-    const Scalar scale = real_schur(x2t_, hess_n_, schur_n_, acl_, /*want_u=*/false);
-    if (!(scale > Scalar(0))) return Status::NumericalFailure;
-    const MatX& t = x2t_;
+    const Index count = eigenvalues(acl_);
+    if (count < 0) return Status::NumericalFailure;
     Scalar r(0);
-    for (Index i = 0; i < n_;) {
-      const Index sz = schur_block_size(t, i);
-      if (sz == 1) {
-        r = std::max(r, Scalar(std::abs(t(i, i))));
-      } else {
-        const SchurEigenvalue<Scalar> ev = schur_block_eigenvalue(t, i, 2);
-        if (ev.imag > Scalar(0)) {
-          r = std::max(r, Scalar(std::hypot(ev.real, ev.imag)));
-        } else {  // real pair in a non-standardised block: second root from the trace
-          r = std::max({r, Scalar(std::abs(ev.real)), Scalar(std::abs(t(i, i) + t(i + 1, i + 1) - ev.real))});
-        }
-      }
-      i += sz;
-    }
-    rho = r * scale;
+    for (Index i = 0; i < count; ++i) r = std::max(r, Scalar(std::abs(eig_(i))));
+    rho = r;
     return Status::Success;
   }
 
@@ -239,40 +224,41 @@ class DareDenseWork {
   /// \return false when some unstable mode is uncontrollable; true otherwise (also when
   ///         the eigenvalues of A cannot be computed: the caller keeps its own status)
   bool stabilizable(Scalar rank_tolerance) {
-    x2t_ = a_;
-    const Scalar scale = real_schur(x2t_, hess_n_, schur_n_, acl_, /*want_u=*/false);
-    if (!(scale > Scalar(0))) return true;
-    x2t_ *= scale;
+    const Index count = eigenvalues(a_);
+    if (count < 0) return true;
     const Scalar ab_norm = std::sqrt(a_.squaredNorm() + b_.squaredNorm());
     const Scalar tol = rank_tolerance * std::max(Scalar(1), ab_norm);
     const Scalar edge = Scalar(1) - std::sqrt(eps());
-    const MatX& t = x2t_;
-    for (Index i = 0; i < n_;) {
-      const Index sz = schur_block_size(t, i);
-      Complex lam[2];
-      int count = 1;
-      if (sz == 1) {
-        lam[0] = Complex(t(i, i), Scalar(0));
-      } else {
-        const SchurEigenvalue<Scalar> ev = schur_block_eigenvalue(t, i, 2);
-        if (ev.imag > Scalar(0)) {
-          lam[0] = Complex(ev.real, ev.imag);
-        } else {
-          lam[0] = Complex(ev.real, Scalar(0));
-          lam[1] = Complex(t(i, i) + t(i + 1, i + 1) - ev.real, Scalar(0));
-          count = 2;
-        }
-      }
-      for (int c = 0; c < count; ++c)
-        if (std::abs(lam[c]) >= edge && !pbh_full_rank(lam[c], tol)) return false;
-      i += sz;
-    }
+    for (Index i = 0; i < count; ++i)
+      if (std::abs(eig_(i)) >= edge && !pbh_full_rank(eig_(i), tol)) return false;
     return true;
   }
 
  private:
   static Scalar eps() noexcept { return std::numeric_limits<Scalar>::epsilon(); }
   static bool all_finite_(const MatX& x) { return std::isfinite(x.squaredNorm()) || x.size() == 0; }
+
+  /// Eigenvalues of the n x n matrix `m` into `eig_`, one per real eigenvalue and one
+  /// (imaginary part > 0) per complex-conjugate pair, from its real Schur form (the
+  /// second root of a 2x2 block with real eigenvalues comes from the trace).
+  /// \return the number stored, or -1 when the QR iteration failed or m is not finite
+  Index eigenvalues(const MatX& m) {
+    x2t_ = m;
+    // want_u = false: the Schur-vector argument (acl_) is not touched
+    const Scalar scale = real_schur(x2t_, hess_n_, schur_n_, acl_, /*want_u=*/false);
+    if (!(scale > Scalar(0))) return -1;
+    const MatX& t = x2t_;
+    Index count = 0;
+    for (Index i = 0; i < n_;) {
+      const Index sz = schur_block_size(t, i);
+      const SchurEigenvalue<Scalar> ev = schur_block_eigenvalue(t, i, sz);
+      eig_(count++) = scale * Complex(ev.real, ev.imag);
+      if (sz == 2 && !(ev.imag > Scalar(0)))  // real pair in a non-standardised block
+        eig_(count++) = scale * Complex(t(i, i) + t(i + 1, i + 1) - ev.real, Scalar(0));
+      i += sz;
+    }
+    return count;
+  }
 
   /// Real Schur form of `x / scale` (scale = max |x_ij|) in place: on return `x` holds
   /// the quasi-triangular factor of the *scaled* matrix and, if `want_u`, `u` the Schur
@@ -344,6 +330,7 @@ class DareDenseWork {
   Eigen::HessenbergDecomposition<MatX> hess_n_;
   Eigen::RealSchur<MatX> schur_n_;
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1> work_;
+  Eigen::Matrix<Complex, Eigen::Dynamic, 1> eig_;
   MatX joint_;
   Eigen::Matrix<unsigned char, Eigen::Dynamic, 1> done_;
   CMatX pbh_;
