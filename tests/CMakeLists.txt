@@ -39,6 +39,14 @@ rtoc_add_test_if_present(test_dense_qp qp/test_dense_qp.cpp)
 rtoc_add_test_if_present(test_safety safety/test_safety.cpp)
 rtoc_add_test_if_present(test_ddp ddp/test_ddp.cpp)
 rtoc_add_test_if_present(test_rt rt/test_rt.cpp)
+rtoc_add_test_if_present(test_nmpc nmpc/test_nmpc.cpp)
+# Cross-check against Ipopt, when the optional adapter target exists (ext/ipopt).
+if(TARGET rtoc::ipopt)
+  rtoc_add_test_if_present(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp)
+  if(TARGET test_nmpc_ipopt)
+    target_link_libraries(test_nmpc_ipopt PRIVATE rtoc::ipopt)
+  endif()
+endif()
 
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 add_executable(test_no_exceptions core/test_no_exceptions.cpp)

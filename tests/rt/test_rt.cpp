@@ -117,6 +117,15 @@ TEST(Realtime, OutOfRangeArgumentsAreInvalidInput) {
   rtoc::prefault_stack<64 * 1024>();
 }
 
+// GCC announces AddressSanitizer with __SANITIZE_ADDRESS__, clang through __has_feature.
+#if defined(__SANITIZE_ADDRESS__)
+#define RTOC_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define RTOC_TEST_ASAN 1
+#endif
+#endif
+
 // In a child process without privileges (uid nobody when run as root, RLIMIT_RTPRIO
 // and RLIMIT_MEMLOCK at 0), the requests must be refused as PermissionDenied.
 TEST(Realtime, UnprivilegedRequestsArePermissionDenied) {
@@ -129,7 +138,7 @@ TEST(Realtime, UnprivilegedRequestsArePermissionDenied) {
     if (geteuid() == 0 && setuid(65534) != 0) _exit(10);
     int code = 0;
     if (rtoc::set_fifo_priority(10) != Status::PermissionDenied) code |= 1;
-#if !defined(__SANITIZE_ADDRESS__)
+#if !defined(RTOC_TEST_ASAN)
     // (AddressSanitizer intercepts mlockall as a no-op that reports success.)
     if (rtoc::lock_memory() != Status::PermissionDenied) code |= 2;
 #endif

@@ -63,4 +63,31 @@ bool bounds_ordered(const Eigen::MatrixBase<D1>& lb, const Eigen::MatrixBase<D2>
   return true;
 }
 
+/// \brief True when the square matrix `w` is finite, symmetric and positive semi-definite up
+/// to rounding: the Cholesky factorisation of `w + 1e3 eps max(1, max|w_ii|) I` succeeds.
+/// \param[in]  w    matrix to test (n x n)
+/// \param[out] work workspace of w's size and type; its lower triangle receives the factor
+/// Allocation-free (a plain loop, no Eigen decomposition object).
+template <typename M>
+bool is_psd(const M& w, M& work) noexcept {
+  using S = typename M::Scalar;
+  if (w.rows() != w.cols() || !all_finite(w) || !is_symmetric(w)) return false;
+  const Index n = w.rows();
+  S scale(1);
+  for (Index i = 0; i < n; ++i) scale = std::max(scale, S(std::abs(w(i, i))));
+  const S shift = S(1e3) * std::numeric_limits<S>::epsilon() * scale;
+  for (Index j = 0; j < n; ++j) {
+    S d = w(j, j) + shift;
+    for (Index p = 0; p < j; ++p) d -= work(j, p) * work(j, p);
+    if (!(d > S(0))) return false;
+    work(j, j) = std::sqrt(d);
+    for (Index i = j + 1; i < n; ++i) {
+      S v = w(i, j);
+      for (Index p = 0; p < j; ++p) v -= work(i, p) * work(j, p);
+      work(i, j) = v / work(j, j);
+    }
+  }
+  return true;
+}
+
 }  // namespace rtoc

@@ -17,6 +17,7 @@
 /// | `normalize(x)`                           | project onto the manifold; Status      |
 /// | `normalize_jacobian_apply(x_raw, M)`     | `M <- dN(x_raw)/dx * M` (N = normalize)|
 /// | `is_euclidean`                           | true when all maps above are trivial   |
+/// | `tangent_index(i)`                       | tangent coordinate j with `(x ⊕ dx)_i = x_i + dx_j`, or -1 when ambient entry i is not such a coordinate (quaternion) |
 ///
 /// Jacobians are in ambient coordinates, so that they chain with model Jacobians.
 
@@ -42,6 +43,7 @@ struct EuclideanManifold {
   using State = Vec<Scalar, N>;
   using Tangent = Vec<Scalar, N>;
 
+  static constexpr Index tangent_index(Index i) noexcept { return i; }
   static void integrate(const State& x, const Tangent& dx, State& y) { y = x + dx; }
   static void difference(const State& x0, const State& x1, Tangent& dx) { dx = x1 - x0; }
   static void jacobian_integrate_dx(const State& x, const Tangent&, SqMat<Scalar, N>& j) {
@@ -87,6 +89,9 @@ struct RigidBodyManifold {
   using V3 = Vec<Scalar, 3>;
 
   static Q quat(const State& x) { return x.template segment<4>(3); }
+
+  /// Position and velocities are vector-space coordinates; the quaternion (3..6) is not.
+  static constexpr Index tangent_index(Index i) noexcept { return i < 3 ? i : (i < 7 ? Index(-1) : i - 1); }
 
   static void integrate(const State& x, const Tangent& dx, State& y) {
     y.template head<3>() = x.template head<3>() + dx.template head<3>();

@@ -98,7 +98,7 @@ class QuadraticTrackingCost {
   /// `W + 1e3 eps max(1, max|W_ii|) I`), a reference holds NaN/Inf, or time-varying
   /// references do not match the horizon. No allocation for fixed NX, NU.
   Status validate(Index horizon) const {
-    if (!psd(q_, work_x_) || !psd(qf_, work_x_) || !psd(r_, work_u_)) return Status::InvalidInput;
+    if (!is_psd(q_, work_x_) || !is_psd(qf_, work_x_) || !is_psd(r_, work_u_)) return Status::InvalidInput;
     if (xref_.size() != 1 && Index(xref_.size()) != horizon + 1) return Status::InvalidInput;
     if (uref_.size() != 1 && Index(uref_.size()) != horizon) return Status::InvalidInput;
     for (const State& x : xref_)
@@ -145,28 +145,6 @@ class QuadraticTrackingCost {
 
  private:
   static std::size_t index(Index k, std::size_t n) { return n == 1 ? 0 : std::size_t(k); }
-
-  // Cholesky of W + 1e3 eps max(1, max|W_ii|) I in the workspace `l` (lower triangle).
-  template <typename M>
-  static bool psd(const M& w, M& l) {
-    if (!all_finite(w) || !is_symmetric(w)) return false;
-    const Index n = w.rows();
-    Scalar scale(1);
-    for (Index i = 0; i < n; ++i) scale = std::max(scale, Scalar(std::abs(w(i, i))));
-    const Scalar shift = Scalar(1e3) * std::numeric_limits<Scalar>::epsilon() * scale;
-    for (Index j = 0; j < n; ++j) {
-      Scalar d = w(j, j) + shift;
-      for (Index p = 0; p < j; ++p) d -= l(j, p) * l(j, p);
-      if (!(d > Scalar(0))) return false;
-      l(j, j) = std::sqrt(d);
-      for (Index i = j + 1; i < n; ++i) {
-        Scalar v = w(i, j);
-        for (Index p = 0; p < j; ++p) v -= l(i, p) * l(j, p);
-        l(i, j) = v / l(j, j);
-      }
-    }
-    return true;
-  }
 
   StateMat q_;
   InputMat r_;
