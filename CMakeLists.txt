@@ -38,6 +38,9 @@ target_include_directories(rtoc INTERFACE
 
 include(cmake/rtocTargetOptions.cmake)
 
+# Optional adapters (each its own target, defined only when its dependency is found).
+include(cmake/rtocIpopt.cmake)
+
 # ---------------------------------------------------------------- install
 if(RTOC_INSTALL)
   include(CMakePackageConfigHelpers)

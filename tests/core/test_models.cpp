@@ -174,6 +174,29 @@ TEST(RigidBodyManifold, JacobiansMatchFiniteDifferences) {
   }
 }
 
+TEST(RigidBodyManifold, BlockwiseTangentMapsEqualTheDenseProducts) {
+  // tangent_columns / tangent_hessian exploit the structure of T (identity but on the
+  // quaternion rows); reference: the dense products with tangent_map(x). 1e-13 relative:
+  // the same sums in another order.
+  for (int t = 0; t < 20; ++t) {
+    const Quad::State x = random_quad_state();
+    Eigen::Matrix<double, 13, 13> h = Eigen::Matrix<double, 13, 13>::Random();
+    h = (h + h.transpose()).eval();
+    const Eigen::Matrix<double, 13, 1> g = Eigen::Matrix<double, 13, 1>::Random();
+    const Eigen::Matrix<double, 5, 13> m = Eigen::Matrix<double, 5, 13>::Random();
+    Eigen::Matrix<double, 13, 12> tm;
+    RB::tangent_map(x, tm);
+    Eigen::Matrix<double, 12, 12> q;
+    Eigen::Matrix<double, 12, 1> qv;
+    Eigen::Matrix<double, 5, 12> mc;
+    RB::tangent_hessian(x, h, g, q, qv);
+    RB::tangent_columns(x, m, mc);
+    EXPECT_LT(rel_err(q, Eigen::Matrix<double, 12, 12>(tm.transpose() * h * tm)), 1e-13);
+    EXPECT_LT(rel_err(qv, Eigen::Matrix<double, 12, 1>(tm.transpose() * g)), 1e-13);
+    EXPECT_LT(rel_err(mc, Eigen::Matrix<double, 5, 12>(m * tm)), 1e-13);
+  }
+}
+
 TEST(RigidBodyManifold, NormalizeRejectsDegenerateQuaternions) {
   Quad::State x = random_quad_state();
   x.segment<4>(3) *= 3.0;

@@ -72,15 +72,6 @@ double shooting_cost(CpOcp& ocp, const Eigen::Vector4d& x0, const std::vector<do
   return j + ocp.cost.terminal(x);
 }
 
-// SQP settings for comparisons at the 1e-6 level: the QP's relative tolerances tightened
-// to 1e-10, since an interior-point QP leaves active rows ~mu / lambda inside their bounds
-// (1e-8 tolerances gave plan differences of ~5e-6 between equivalent formulations).
-rtoc::RtiNmpcSettings<double> tight_settings() {
-  rtoc::RtiNmpcSettings<double> s;
-  s.qp.tol_stationarity = s.qp.tol_equality = s.qp.tol_inequality = s.qp.tol_complementarity = 1e-10;
-  return s;
-}
-
 template <class Mpc>
 double plan_difference(const Mpc& a, const Mpc& b) {
   double d = 0;
@@ -204,7 +195,9 @@ TEST(Nmpc, SqpOptimumSatisfiesKktByFiniteDifferences) {
 TEST(Nmpc, BoxLinearRowAndPathConstraintGiveTheSameOptimum) {
   // |p| <= 0.3 on the cart, stated three ways: state box, linear row C x in [-0.3, 0.3],
   // path constraint p^2 - 0.09 <= 0. Same feasible set, so the same KKT point; 1e-7:
-  // each SQP stops at |dz| <= 1e-8 and its QPs at relative tolerances 1e-10.
+  // each SQP stops at |dz| <= 1e-8 and solves its QPs to relative tolerances of 1e-12
+  // (settings.sqp_qp_tolerance; at the QP default 1e-8 the interior-point offset from the
+  // active bound gave differences of 5.6e-6).
   CpOcp box = cart_move_ocp();
   box.lbx(0) = box.lbx_terminal(0) = -0.3;
   box.ubx(0) = box.ubx_terminal(0) = 0.3;
@@ -217,7 +210,7 @@ TEST(Nmpc, BoxLinearRowAndPathConstraintGiveTheSameOptimum) {
   path.lbx_terminal(0) = -0.3;  // the path rows act at k < N only
   path.ubx_terminal(0) = 0.3;
   const Eigen::Vector4d x0 = Eigen::Vector4d::Zero();
-  CpMpc a(box, tight_settings()), b(row, tight_settings()), c(path, tight_settings());
+  CpMpc a(box), b(row), c(path);
   for (CpMpc* m : {&a, &b, &c}) {
     ASSERT_EQ(m->initialize(x0, Vec1::Zero()), Status::Success);
     ASSERT_EQ(m->solve(x0).status, Status::Success) << rtoc::to_string(m->info().status);
@@ -231,10 +224,11 @@ TEST(Nmpc, BoxLinearRowAndPathConstraintGiveTheSameOptimum) {
 
 TEST(Nmpc, SoftStateBoundIsExactWhenFeasibleAndRescuesAnInfeasibleStart) {
   // An L1 weight above the bound's multiplier (< 300 here) makes the soft bound exact:
-  // the same optimum as the hard one. Tolerance 1e-5: the QP scales its stationarity
-  // tolerance by the largest gradient entry, here the L1 weight (1e-10 * 1e3 = 1e-7
+  // the same optimum as the hard one. Tolerance 1e-6: the QP scales its stationarity
+  // tolerance by the largest gradient entry, here the L1 weight (1e-12 * 1e3 = 1e-9
   // absolute), and the weakest curvature of the problem is the input weight 2 * 0.01, so
-  // the soft QP's steps are accurate to ~1e-7 / 0.02 = 5e-6 (measured difference 3.8e-6). (A much larger weight, 1e4, also is
+  // the soft QP's steps are accurate to ~1e-9 / 0.02 = 5e-8 (with QP tolerances of 1e-10
+  // the measured difference was 3.8e-6, i.e. 100x this bound). (A much larger weight, 1e4, also is
   // exact but the QP's tolerances, relative to the largest gradient entry, then leave a
   // 1e-4 noise in the step that the SQP line search cannot resolve: keep L1 weights
   // within a few decades of the multipliers.) Starting outside the bound with a velocity that keeps
@@ -245,12 +239,12 @@ TEST(Nmpc, SoftStateBoundIsExactWhenFeasibleAndRescuesAnInfeasibleStart) {
   soft.soft_l1_x(0) = 1e3;
   soft.soft_l2_x(0) = 1;
   const Eigen::Vector4d x0 = Eigen::Vector4d::Zero();
-  CpMpc a(hard, tight_settings()), b(soft, tight_settings());
+  CpMpc a(hard), b(soft);
   for (CpMpc* m : {&a, &b}) {
     ASSERT_EQ(m->initialize(x0, Vec1::Zero()), Status::Success);
     ASSERT_EQ(m->solve(x0).status, Status::Success);
   }
-  EXPECT_LE(plan_difference(a, b), 1e-5);
+  EXPECT_LE(plan_difference(a, b), 1e-6);
 
   const Eigen::Vector4d x_out(0.5, 0, 2.0, 0);  // p = 0.5 moving outward at 2 m/s
   ASSERT_EQ(a.initialize(x_out, Vec1::Zero()), Status::Success);

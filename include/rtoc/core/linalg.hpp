@@ -3,6 +3,10 @@
 /// \brief Small dense linear-algebra helpers shared by the solvers.
 ///
 /// - `symmetrize(M)`: `M <- (M + M')/2` in place, without a temporary.
+/// - `mul(D, L, R)`, `mul_add`, `mul_sub`: `D = / += / -= L R` without aliasing, by
+///   coefficient-based products when both operands have fixed sizes of at most 16 rows
+///   and columns (Eigen's blocked GEMM packs its operands first: slower at these sizes and
+///   ~1 s of compile time per product shape), by Eigen's default product otherwise.
 /// - `Cholesky<Scalar, N>`: LLT of a symmetric positive-definite matrix that
 ///   *reports* failure (`NotPositiveDefinite`, `InvalidInput`) instead of producing
 ///   garbage, with an optional Tikhonov shift `A + shift I` and a regularising
@@ -30,6 +34,53 @@
 #include "rtoc/core/types.hpp"
 
 namespace rtoc {
+
+namespace detail {
+template <typename L, typename R>
+constexpr bool small_fixed_product() noexcept {
+  constexpr int a = L::RowsAtCompileTime, b = L::ColsAtCompileTime, c = R::ColsAtCompileTime;
+  return a != Eigen::Dynamic && b != Eigen::Dynamic && c != Eigen::Dynamic && a <= 16 && b <= 16 && c <= 16;
+}
+}  // namespace detail
+
+/// \brief `dst = l r` (no aliasing between dst and the operands).
+template <typename D, typename L, typename R>
+void mul(D&& dst, const L& l, const R& r) {
+  if constexpr (detail::small_fixed_product<L, R>()) dst.noalias() = l.lazyProduct(r);
+  else dst.noalias() = l * r;
+}
+/// \brief `dst += l r` (no aliasing).
+template <typename D, typename L, typename R>
+void mul_add(D&& dst, const L& l, const R& r) {
+  if constexpr (detail::small_fixed_product<L, R>()) dst.noalias() += l.lazyProduct(r);
+  else dst.noalias() += l * r;
+}
+/// \brief `dst -= l r` (no aliasing).
+template <typename D, typename L, typename R>
+void mul_sub(D&& dst, const L& l, const R& r) {
+  if constexpr (detail::small_fixed_product<L, R>()) dst.noalias() -= l.lazyProduct(r);
+  else dst.noalias() -= l * r;
+}
+
+/// \brief `B <- (L L')^{-1} B` from the lower triangle of a Cholesky factor `l` (n x n),
+/// by plain forward and back substitution per column: at control-problem sizes this
+/// beats Eigen's blocked triangular solver, which is built for large right-hand sides.
+template <typename LM, typename BM>
+void llt_solve_in_place(const LM& l, BM&& b) noexcept {
+  const Index n = l.rows();
+  for (Index c = 0; c < b.cols(); ++c) {
+    for (Index i = 0; i < n; ++i) {
+      typename LM::Scalar v = b(i, c);
+      for (Index j = 0; j < i; ++j) v -= l(i, j) * b(j, c);
+      b(i, c) = v / l(i, i);
+    }
+    for (Index i = n - 1; i >= 0; --i) {
+      typename LM::Scalar v = b(i, c);
+      for (Index j = i + 1; j < n; ++j) v -= l(j, i) * b(j, c);
+      b(i, c) = v / l(i, i);
+    }
+  }
+}
 
 /// \brief In-place symmetrisation `M <- (M + M') / 2` (square `M`, any size).
 template <typename Derived>

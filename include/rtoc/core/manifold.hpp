@@ -17,6 +17,8 @@
 /// | `normalize(x)`                           | project onto the manifold; Status      |
 /// | `normalize_jacobian_apply(x_raw, M)`     | `M <- dN(x_raw)/dx * M` (N = normalize)|
 /// | `is_euclidean`                           | true when all maps above are trivial   |
+/// | `tangent_columns(x, M, out)`             | `out = M T(x)`: ambient Jacobian rows to tangent columns |
+/// | `tangent_hessian(x, H, g, Q, q)`         | `Q = T' H T`, `q = T' g` at x (ambient cost derivatives to tangent; the curvature term of the map is dropped, as Gauss–Newton does) |
 /// | `tangent_index(i)`                       | tangent coordinate j with `(x ⊕ dx)_i = x_i + dx_j`, or -1 when ambient entry i is not such a coordinate (quaternion) |
 ///
 /// Jacobians are in ambient coordinates, so that they chain with model Jacobians.
@@ -44,6 +46,15 @@ struct EuclideanManifold {
   using Tangent = Vec<Scalar, N>;
 
   static constexpr Index tangent_index(Index i) noexcept { return i; }
+  template <typename MM, typename OM>
+  static void tangent_columns(const State&, const MM& m, OM& out) {
+    out = m;
+  }
+  template <typename HM, typename GV, typename QM, typename QV>
+  static void tangent_hessian(const State&, const HM& h, const GV& g, QM& q, QV& qv) {
+    q = h;
+    qv = g;
+  }
   static void integrate(const State& x, const Tangent& dx, State& y) { y = x + dx; }
   static void difference(const State& x0, const State& x1, Tangent& dx) { dx = x1 - x0; }
   static void jacobian_integrate_dx(const State& x, const Tangent&, SqMat<Scalar, N>& j) {
@@ -131,6 +142,29 @@ struct RigidBodyManifold {
     j0.template block<3, 3>(0, 0) = -SqMat<Scalar, 3>::Identity();
     j0.template block<3, 4>(3, 3).noalias() = dlog * dr;
     j0.template block<6, 6>(6, 7) = -SqMat<Scalar, 6>::Identity();
+  }
+
+  /// `out = M T(x)` block by block (T is the identity but on the quaternion rows).
+  template <typename MM, typename OM>
+  static void tangent_columns(const State& x, const MM& m, OM& out) {
+    const Mat<Scalar, 4, 3> tq = Scalar(0.5) * quat_left<Scalar>(quat(x)).template rightCols<3>();
+    out.template leftCols<3>() = m.template leftCols<3>();
+    out.template middleCols<3>(3).noalias() = m.template middleCols<4>(3).lazyProduct(tq);
+    out.template rightCols<6>() = m.template rightCols<6>();
+  }
+
+  /// `Q = T' H T`, `q = T' g` block by block (~0.4k instead of ~8k multiply-adds).
+  template <typename HM, typename GV, typename QM, typename QV>
+  static void tangent_hessian(const State& x, const HM& h, const GV& g, QM& q, QV& qv) {
+    const Mat<Scalar, 4, 3> tq = Scalar(0.5) * quat_left<Scalar>(quat(x)).template rightCols<3>();
+    Mat<Scalar, 13, 12> ht;  // H T
+    tangent_columns(x, h, ht);
+    q.template topRows<3>() = ht.template topRows<3>();
+    q.template middleRows<3>(3).noalias() = tq.transpose().lazyProduct(ht.template middleRows<4>(3));
+    q.template bottomRows<6>() = ht.template bottomRows<6>();
+    qv.template head<3>() = g.template head<3>();
+    qv.template segment<3>(3).noalias() = tq.transpose() * g.template segment<4>(3);
+    qv.template tail<6>() = g.template tail<6>();
   }
 
   /// `T = d(x ⊕ dx)/d dx |_{dx=0}`: quaternion block `0.5 L(q)[:, 1:4]`.

@@ -320,25 +320,8 @@ class DareSolver {
  private:
   static Scalar eps() noexcept { return std::numeric_limits<Scalar>::epsilon(); }
 
-  // Products of the fixed-size hot path: coefficient-based (lazyProduct) for small
-  // fixed sizes, where Eigen's blocked GEMM is slower to compile (~1 s per product
-  // shape) and not faster to run; GEMM for Dynamic or larger sizes.
-  static constexpr bool kLazy = NX != Dynamic && NU != Dynamic && NX <= 16;
-  template <typename D, typename L, typename R>
-  static void mul(D&& dst, const L& l, const R& r) {
-    if constexpr (kLazy) dst.noalias() = l.lazyProduct(r);
-    else dst.noalias() = l * r;
-  }
-  template <typename D, typename L, typename R>
-  static void mul_add(D&& dst, const L& l, const R& r) {
-    if constexpr (kLazy) dst.noalias() += l.lazyProduct(r);
-    else dst.noalias() += l * r;
-  }
-  template <typename D, typename L, typename R>
-  static void mul_sub(D&& dst, const L& l, const R& r) {
-    if constexpr (kLazy) dst.noalias() -= l.lazyProduct(r);
-    else dst.noalias() -= l * r;
-  }
+  // Products: rtoc::mul / mul_add / mul_sub (core/linalg.hpp), coefficient-based at
+  // these small fixed sizes.
 
   template <typename D>
   static Scalar norm_inf(const Eigen::MatrixBase<D>& x) noexcept {  // max row sum

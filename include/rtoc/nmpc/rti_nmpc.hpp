@@ -71,6 +71,12 @@ struct RtiNmpcSettings {
   Scalar armijo = Scalar(1e-4);             ///< SQP: sufficient-decrease factor eta in (0, 1)
   Scalar backtrack = Scalar(0.5);           ///< SQP: step reduction factor in (0, 1)
   Scalar min_step_length = Scalar(1e-8);    ///< SQP: alpha below this -> MinStepReached, in (0, 1)
+  /// SQP: cap on the QP's four relative tolerances while solve() runs (RTI uses `qp` as
+  /// given). An interior-point QP leaves active rows ~mu / lambda inside their bounds;
+  /// the SQP would converge to that offset point, so its QPs must be solved well below
+  /// `tol_step` (measured: QP tolerance 1e-8 left the cart-pole SQP 5.9e-6 and the
+  /// quadrotor 7.6e-4 from Ipopt's optimum; 1e-12 gave 3e-10 and 2e-8).
+  Scalar sqp_qp_tolerance = Scalar(1e-12);
   /// Project each stage Hessian [Q S'; S R] onto {eigenvalues >= hessian_floor max(1, |H|)}
   /// (for user costs with exact, possibly indefinite Hessians; off for least squares).
   bool convexify = false;
@@ -79,7 +85,8 @@ struct RtiNmpcSettings {
   Status validate() const {
     const bool ok = max_sqp_iterations >= 1 && tol_step > 0 && tol_feasibility > 0 && armijo > 0 &&
                     armijo < 1 && backtrack > 0 && backtrack < 1 && min_step_length > 0 &&
-                    min_step_length < 1 && hessian_floor >= 0 && std::isfinite(hessian_floor);
+                    min_step_length < 1 && hessian_floor >= 0 && std::isfinite(hessian_floor) &&
+                    sqp_qp_tolerance > 0;
     return ok ? qp.validate() : Status::InvalidInput;
   }
 };
@@ -162,8 +169,6 @@ class RtiNmpc {
         lxx_(SqMat<Scalar, NX>::Zero(nx_, nx_)),
         luu_(SqMat<Scalar, NU>::Zero(nu_, nu_)),
         lux_(Mat<Scalar, NU, NX>::Zero(nu_, nx_)),
-        t_(Mat<Scalar, NX, NDX>::Zero(nx_, ndx_)),
-        tmp_(Mat<Scalar, NX, NDX>::Zero(nx_, ndx_)),
         rows_(Vec<Scalar, NG>::Zero(ng_)),
         h_(Vec<Scalar, NH>::Zero(nh_)),
         hx_(Mat<Scalar, NH, NX>::Zero(nh_, nx_)),
@@ -281,6 +286,12 @@ class RtiNmpc {
     for (int it = 0;; ++it) {
       Status s = prepare();
       if (s == Status::Success) {
+        auto& qs = qp_solver_.settings();
+        const Scalar cap = settings_.sqp_qp_tolerance;
+        qs.tol_stationarity = std::min(qs.tol_stationarity, cap);
+        qs.tol_equality = std::min(qs.tol_equality, cap);
+        qs.tol_inequality = std::min(qs.tol_inequality, cap);
+        qs.tol_complementarity = std::min(qs.tol_complementarity, cap);
         Manifold::difference(xs_[0], x0_, qp_.x0);
         const Scalar d0 = qp_.x0.template lpNorm<1>();
         hard_l1_ += d0;
@@ -319,8 +330,11 @@ class RtiNmpc {
         phi = settings_.line_search ? merit_at_try(nu_merit) : Scalar(0);
         if (!settings_.line_search) break;
         // Armijo with a rounding allowance: near convergence pred falls below the merit's
-        // resolution, and the exact full step must not be rejected for noise.
-        const Scalar noise = Scalar(10) * std::numeric_limits<Scalar>::epsilon() * std::max(Scalar(1), std::abs(phi0));
+        // resolution, and the exact full step must not be rejected for noise. The merit
+        // sums |phi| ~ J and nu times ~(N+1) ndx gap entries, each rounded at eps |z|.
+        const Scalar noise = Scalar(10) * std::numeric_limits<Scalar>::epsilon() *
+                             (std::max(Scalar(1), std::abs(phi0)) +
+                              nu_merit * Scalar((n_ + 1) * ndx_) * std::max(Scalar(1), trajectory_norm()));
         if (std::isfinite(phi) && phi <= phi0 - settings_.armijo * alpha * std::max(pred, Scalar(0)) + noise) break;
         alpha *= settings_.backtrack;
         if (alpha < settings_.min_step_length) {
@@ -416,19 +430,10 @@ class RtiNmpc {
     }
   }
 
-  // Ambient -> tangent: Q = T' lxx T, S = lux T, q = T' lx at x (Euclidean: copies).
+  // Ambient -> tangent: Q = T' lxx T, q = T' lx at x (Euclidean: copies).
   template <typename QM, typename QV>
   void state_derivatives_to_tangent(const State& x, QM& q_mat, QV& q_vec) {
-    if constexpr (Manifold::is_euclidean) {
-      (void)x;
-      q_mat = lxx_;
-      q_vec = lx_;
-    } else {
-      Manifold::tangent_map(x, t_);
-      tmp_.noalias() = lxx_ * t_;
-      q_mat.noalias() = t_.transpose() * tmp_;
-      q_vec.noalias() = t_.transpose() * lx_;
-    }
+    Manifold::tangent_hessian(x, lxx_, lx_, q_mat, q_vec);
   }
 
   // The QP rows of stage k around (x̄_k, ū_k); see the file comment's map.
@@ -501,13 +506,7 @@ class RtiNmpc {
 
   template <typename M, typename Out>
   void map_rows(const M& ambient, Out&& out, const State& x) {
-    if constexpr (Manifold::is_euclidean) {
-      (void)x;
-      out = ambient;
-    } else {
-      Manifold::tangent_map(x, t_);
-      out.noalias() = ambient * t_;
-    }
+    Manifold::tangent_columns(x, ambient, out);
   }
 
   // Linearise along (xs_, us_): fills the QP (except x0), cost_, soft_, hard_l1_, gap, violation.
@@ -526,11 +525,7 @@ class RtiNmpc {
       hard_l1_ += dx_.template lpNorm<1>();
       cost_ += ocp_.cost.stage_derivatives(k, x, u, lx_, lu_, lxx_, luu_, lux_);
       state_derivatives_to_tangent(x, s.Q, s.q);
-      if constexpr (Manifold::is_euclidean) {
-        s.S = lux_;
-      } else {
-        s.S.noalias() = lux_ * t_;
-      }
+      Manifold::tangent_columns(x, lux_, s.S);
       s.R = luu_;
       s.r = lu_;
       build_rows(k, x, u);
@@ -693,7 +688,6 @@ class RtiNmpc {
   SqMat<Scalar, NX> lxx_;
   SqMat<Scalar, NU> luu_;
   Mat<Scalar, NU, NX> lux_;
-  Mat<Scalar, NX, NDX> t_, tmp_;
   Vec<Scalar, NG> rows_;
   Vec<Scalar, NH> h_;
   Mat<Scalar, NH, NX> hx_;

@@ -99,32 +99,32 @@ class RiccatiBackend {
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StateMat& P1 = f_[size_t(k + 1)].P;
-      f.pa.noalias() = P1 * s.A;
-      f.pb.noalias() = P1 * s.B;
+      mul(f.pa, P1, s.A);
+      mul(f.pb, P1, s.B);
       f.re = s.R;
       f.re.diagonal() += w.wu;
       f.re.diagonal().array() += reg;
-      f.re.noalias() += s.B.transpose() * f.pb;
+      mul_add(f.re, s.B.transpose(), f.pb);
       f.ge = s.S;
-      f.ge.noalias() += s.B.transpose() * f.pa;
+      mul_add(f.ge, s.B.transpose(), f.pa);
       if constexpr (NG != 0) {
         if (qp.ng() > 0) {
           gd_ = w.wg.asDiagonal() * s.D;
-          f.re.noalias() += s.D.transpose() * gd_;
-          f.ge.noalias() += gd_.transpose() * s.C;
+          mul_add(f.re, s.D.transpose(), gd_);
+          mul_add(f.ge, gd_.transpose(), s.C);
         }
       }
       f.llt.compute(f.re);
       if (f.llt.info() != Eigen::Success || !pivots_ok(f.llt.matrixLLT(), f.re))
         return Status::NotPositiveDefinite;
       f.K = -f.ge;
-      f.llt.solveInPlace(f.K);
+      llt_solve_in_place(f.llt.matrixLLT(), f.K);
       if (k == 0 && x0_fixed) break;
       f.P = s.Q;
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
-      f.P.noalias() += s.A.transpose() * f.pa;
-      f.P.noalias() += f.ge.transpose() * f.K;
+      mul_add(f.P, s.A.transpose(), f.pa);
+      mul_add(f.P, f.ge.transpose(), f.K);
       symmetrize(f.P);
     }
     if (!x0_fixed) {
@@ -148,15 +148,15 @@ class RiccatiBackend {
       StageFactor& f = f_[size_t(k)];
       const StageFactor& f1 = f_[size_t(k + 1)];
       f.w = f1.p;
-      f.w.noalias() += f1.P * w.rb;
+      mul_add(f.w, f1.P, w.rb);
       f.g = w.hu;
-      f.g.noalias() += s.B.transpose() * f.w;
+      mul_add(f.g, s.B.transpose(), f.w);
       f.kff = -f.g;
-      f.llt.solveInPlace(f.kff);
+      llt_solve_in_place(f.llt.matrixLLT(), f.kff);
       if (k == 0 && x0_fixed) break;
       f.p = w.hx;
-      f.p.noalias() += s.A.transpose() * f.w;
-      f.p.noalias() += f.K.transpose() * f.g;
+      mul_add(f.p, s.A.transpose(), f.w);
+      mul_add(f.p, f.K.transpose(), f.g);
     }
     Work& w0 = work[0];
     if (x0_fixed) {
@@ -172,12 +172,12 @@ class RiccatiBackend {
       const StageFactor& f = f_[size_t(k)];
       const StageFactor& f1 = f_[size_t(k + 1)];
       w.du = f.kff;
-      w.du.noalias() += f.K * w.dx;
+      mul_add(w.du, f.K, w.dx);
       w1.dx = w.rb;
-      w1.dx.noalias() += s.A * w.dx;
-      w1.dx.noalias() += s.B * w.du;
+      mul_add(w1.dx, s.A, w.dx);
+      mul_add(w1.dx, s.B, w.du);
       w.dpi = f1.p;
-      w.dpi.noalias() += f1.P * w1.dx;
+      mul_add(w.dpi, f1.P, w1.dx);
     }
   }
 
@@ -208,7 +208,7 @@ class RiccatiBackend {
     if constexpr (NG != 0) {
       if (c.rows() == 0) return;
       gc_ = wg.asDiagonal() * c;
-      P.noalias() += c.transpose() * gc_;
+      mul_add(P, c.transpose(), gc_);
     } else {
       (void)c;
       (void)wg;
