@@ -402,7 +402,9 @@ class RtiNmpc {
   }
 
   // Violations of the inequality rows of stage k at (x, u) (u ignored at k = N).
-  void stage_violations(Index k, const State& x, const Input& u) {
+  // `evaluated`: rows_ (and h_, k < N) already hold C x + D u and h(x, u) at this point
+  // (build_rows computed them), so they are not evaluated a second time.
+  void stage_violations(Index k, const State& x, const Input& u, bool evaluated) {
     const bool term = (k == n_);
     if (k > 0) {
       const State& lb = term ? ocp_.lbx_terminal : ocp_.lbx;
@@ -411,7 +413,7 @@ class RtiNmpc {
     }
     if (term) {
       if constexpr (NG != 0) {
-        rows_.noalias() = ocp_.C_terminal * x;
+        if (!evaluated) rows_.noalias() = ocp_.C_terminal * x;
         for (Index i = 0; i < ng_; ++i)
           accumulate(rows_(i), ocp_.lg_terminal(i), ocp_.ug_terminal(i), ocp_.soft_l1_g(i), ocp_.soft_l2_g(i));
       }
@@ -419,21 +421,17 @@ class RtiNmpc {
     }
     for (Index i = 0; i < nu_; ++i) accumulate(u(i), ocp_.lbu(i), ocp_.ubu(i), Scalar(0), Scalar(0));
     if constexpr (NG != 0) {
-      rows_.noalias() = ocp_.C * x;
-      rows_.noalias() += ocp_.D * u;
+      if (!evaluated) {
+        rows_.noalias() = ocp_.C * x;
+        rows_.noalias() += ocp_.D * u;
+      }
       for (Index i = 0; i < ng_; ++i) accumulate(rows_(i), ocp_.lg(i), ocp_.ug(i), ocp_.soft_l1_g(i), ocp_.soft_l2_g(i));
     }
     if constexpr (NH != 0) {
-      ocp_.path.eval(x, u, h_, hx_, hu_);
+      if (!evaluated) ocp_.path.eval(x, u, h_, hx_, hu_);
       const Scalar inf = std::numeric_limits<Scalar>::infinity();
       for (Index i = 0; i < nh_; ++i) accumulate(h_(i), -inf, Scalar(0), ocp_.soft_l1_h(i), ocp_.soft_l2_h(i));
     }
-  }
-
-  // Ambient -> tangent: Q = T' lxx T, q = T' lx at x (Euclidean: copies).
-  template <typename QM, typename QV>
-  void state_derivatives_to_tangent(const State& x, QM& q_mat, QV& q_vec) {
-    Manifold::tangent_hessian(x, lxx_, lx_, q_mat, q_vec);
   }
 
   // The QP rows of stage k around (x̄_k, ū_k); see the file comment's map.
@@ -466,16 +464,17 @@ class RtiNmpc {
     if constexpr (NGQ != 0) {
       const Index g0 = ndx_ + nu_;
       if constexpr (NG != 0) {
+        auto cg = s.C.topRows(ng_);
         if (term) {
           rows_.noalias() = ocp_.C_terminal * x;
-          map_rows(ocp_.C_terminal, s.C.topRows(ng_), x);
+          Manifold::tangent_columns(x, ocp_.C_terminal, cg);
           s.D.topRows(ng_).setZero();
           s.lg.head(ng_) = ocp_.lg_terminal - rows_;
           s.ug.head(ng_) = ocp_.ug_terminal - rows_;
         } else {
           rows_.noalias() = ocp_.C * x;
           rows_.noalias() += ocp_.D * u;
-          map_rows(ocp_.C, s.C.topRows(ng_), x);
+          Manifold::tangent_columns(x, ocp_.C, cg);
           s.D.topRows(ng_) = ocp_.D;
           s.lg.head(ng_) = ocp_.lg - rows_;
           s.ug.head(ng_) = ocp_.ug - rows_;
@@ -492,7 +491,7 @@ class RtiNmpc {
           s.ug.tail(nh_).setConstant(inf);
         } else {
           ocp_.path.eval(x, u, h_, hx_, hu_);
-          map_rows(hx_, cr, x);
+          Manifold::tangent_columns(x, hx_, cr);
           s.D.bottomRows(nh_) = hu_;
           s.lg.tail(nh_).setConstant(-inf);
           s.ug.tail(nh_) = -h_;
@@ -501,12 +500,6 @@ class RtiNmpc {
         }
       }
     }
-    (void)u;
-  }
-
-  template <typename M, typename Out>
-  void map_rows(const M& ambient, Out&& out, const State& x) {
-    Manifold::tangent_columns(x, ambient, out);
   }
 
   // Linearise along (xs_, us_): fills the QP (except x0), cost_, soft_, hard_l1_, gap, violation.
@@ -524,21 +517,21 @@ class RtiNmpc {
       gap = std::max(gap, dx_.template lpNorm<Eigen::Infinity>());
       hard_l1_ += dx_.template lpNorm<1>();
       cost_ += ocp_.cost.stage_derivatives(k, x, u, lx_, lu_, lxx_, luu_, lux_);
-      state_derivatives_to_tangent(x, s.Q, s.q);
+      Manifold::tangent_hessian(x, lxx_, lx_, s.Q, s.q);  // Q = T' lxx T, q = T' lx
       Manifold::tangent_columns(x, lux_, s.S);
       s.R = luu_;
       s.r = lu_;
       build_rows(k, x, u);
-      stage_violations(k, x, u);
+      stage_violations(k, x, u, true);
       if (settings_.convexify) convexify(s, false);
     }
     {
       auto& s = qp_[n_];
       const State& x = xs_[size_t(n_)];
       cost_ += ocp_.cost.terminal_derivatives(x, lx_, lxx_);
-      state_derivatives_to_tangent(x, s.Q, s.q);
+      Manifold::tangent_hessian(x, lxx_, lx_, s.Q, s.q);  // Q = T' lxx T, q = T' lx
       build_rows(n_, x, us_[0]);
-      stage_violations(n_, x, us_[0]);
+      stage_violations(n_, x, us_[0], true);
       if (settings_.convexify) convexify(s, true);
     }
     if (!std::isfinite(cost_) || !std::isfinite(hard_l1_) || !std::isfinite(soft_)) return Status::NumericalFailure;
@@ -606,7 +599,7 @@ class RtiNmpc {
   }
 
   void xs_try_from_current(Scalar alpha) {
-    // The trial lives in the save buffers' partners: copy the current plan, then step.
+    // Trial point (xs_try_, us_try_) = current plan ⊕ alpha times the last QP step.
     xs_try_ = xs_;
     us_try_ = us_;
     take_step(alpha, xs_try_, us_try_);
@@ -628,10 +621,10 @@ class RtiNmpc {
       Manifold::difference(xs_try_[size_t(k + 1)], xnext_, dx_);
       hard_l1_ += dx_.template lpNorm<1>();
       cost_ += ocp_.cost.stage(k, x, u);
-      stage_violations(k, x, u);
+      stage_violations(k, x, u, false);
     }
     cost_ += ocp_.cost.terminal(xs_try_[size_t(n_)]);
-    stage_violations(n_, xs_try_[size_t(n_)], us_try_[0]);
+    stage_violations(n_, xs_try_[size_t(n_)], us_try_[0], false);
     return cost_ + soft_ + nu_merit * hard_l1_;
   }
 
