@@ -40,6 +40,7 @@ rtoc_add_test_if_present(test_safety safety/test_safety.cpp)
 rtoc_add_test_if_present(test_ddp ddp/test_ddp.cpp)
 rtoc_add_test_if_present(test_rt rt/test_rt.cpp)
 rtoc_add_test_if_present(test_nmpc nmpc/test_nmpc.cpp)
+rtoc_add_test_if_present(test_tube tube/test_tube.cpp)
 # Cross-check against Ipopt, when the optional adapter target exists (ext/ipopt).
 if(TARGET rtoc::ipopt)
   rtoc_add_test_if_present(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp)

@@ -39,3 +39,8 @@
 #include "rtoc/safety/cbf_qp_filter.hpp"
 #include "rtoc/safety/class_k.hpp"
 #include "rtoc/safety/control_affine.hpp"
+#include "rtoc/tube/lp.hpp"
+#include "rtoc/tube/mrpi.hpp"
+#include "rtoc/tube/sets.hpp"
+#include "rtoc/tube/tightening.hpp"
+#include "rtoc/tube/tube_mpc.hpp"

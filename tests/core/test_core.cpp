@@ -20,7 +20,8 @@ using rtoc::Status;
 TEST(Status, EveryValueHasADistinctName) {
   const Status all[] = {Status::Success,        Status::MaxIterations,   Status::MinStepReached,
                         Status::NotPositiveDefinite, Status::Infeasible, Status::InvalidInput,
-                        Status::NotStabilizable, Status::NumericalFailure, Status::PermissionDenied};
+                        Status::NotStabilizable, Status::NumericalFailure, Status::PermissionDenied,
+                        Status::Unbounded};
   for (std::size_t i = 0; i < std::size(all); ++i) {
     EXPECT_STRNE(rtoc::to_string(all[i]), "Unknown");
     for (std::size_t j = 0; j < i; ++j) EXPECT_STRNE(rtoc::to_string(all[i]), rtoc::to_string(all[j]));

@@ -22,6 +22,7 @@ enum class Status : std::uint8_t {
   NotStabilizable,      ///< (A, B) has an uncontrollable mode with |lambda| >= 1
   NumericalFailure,     ///< breakdown in finite precision (non-finite iterate, ...)
   PermissionDenied,     ///< an OS request was refused (real-time helpers)
+  Unbounded,            ///< the objective is unbounded below on the feasible set (LP)
 };
 
 /// \brief Stable, human-readable name of a status (never null).
@@ -36,6 +37,7 @@ constexpr const char* to_string(Status s) noexcept {
     case Status::NotStabilizable: return "NotStabilizable";
     case Status::NumericalFailure: return "NumericalFailure";
     case Status::PermissionDenied: return "PermissionDenied";
+    case Status::Unbounded: return "Unbounded";
   }
   return "Unknown";
 }
