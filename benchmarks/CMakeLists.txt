@@ -14,7 +14,7 @@ function(rtoc_add_benchmark name)
 endfunction()
 
 rtoc_add_benchmark(bench_models bench_models.cpp)
-foreach(b bench_lqr bench_qp bench_dense_qp bench_ddp bench_nmpc)
+foreach(b bench_lqr bench_qp bench_dense_qp bench_ddp bench_nmpc bench_tube)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${b}.cpp)
     rtoc_add_benchmark(${b} ${b}.cpp)
   endif()
