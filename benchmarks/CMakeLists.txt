@@ -1,5 +1,15 @@
 # Google Benchmark binaries (Release, -O3, -march=native unless cross-compiling).
-find_package(benchmark REQUIRED)
+# Cross builds: the host's libbenchmark cannot be linked; install the target's
+# (Debian multiarch libbenchmark-dev:arm64, see docs/deploy.md) or build without benchmarks.
+if(CMAKE_CROSSCOMPILING)
+  find_package(benchmark QUIET)
+  if(NOT benchmark_FOUND)
+    message(STATUS "rtoc: Google Benchmark for the target not found: benchmarks skipped")
+    return()
+  endif()
+else()
+  find_package(benchmark REQUIRED)
+endif()
 
 function(rtoc_add_benchmark name)
   add_executable(${name} ${ARGN})

@@ -2,8 +2,9 @@
 # defined only when pkg-config finds the module 'ipopt'. Not installed or exported.
 # Ipopt's headers reach consumers through an imported target, hence as SYSTEM includes
 # (rtoc's strict warning flags do not apply to them).
+# Cross builds skip it: the host's pkg-config would hand out the host's libraries.
 find_package(PkgConfig QUIET)
-if(PkgConfig_FOUND)
+if(PkgConfig_FOUND AND NOT CMAKE_CROSSCOMPILING)
   pkg_check_modules(RTOC_IPOPT QUIET IMPORTED_TARGET ipopt)
 endif()
 if(RTOC_IPOPT_FOUND)

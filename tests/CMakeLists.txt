@@ -1,7 +1,24 @@
 # rtoc test suite. Few, well-chosen translation units: each module gets one test
 # executable, all linked with the shared gtest main and the counting operator new.
-find_package(GTest REQUIRED)
+# GoogleTest: the installed package, or (cross builds, where the host's libgtest cannot
+# be linked) built here from Debian's googletest sources.
+set(RTOC_GTEST_SOURCE_DIR "/usr/src/googletest" CACHE PATH "GoogleTest sources used when no GTest package is found")
+find_package(GTest QUIET)
+if(NOT GTest_FOUND)
+  if(NOT EXISTS ${RTOC_GTEST_SOURCE_DIR}/CMakeLists.txt)
+    message(FATAL_ERROR "rtoc: GoogleTest not found: install libgtest-dev (host) or googletest (sources)")
+  endif()
+  set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+  set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+  add_subdirectory(${RTOC_GTEST_SOURCE_DIR} ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+  add_library(GTest::gtest ALIAS gtest)
+  message(STATUS "rtoc: GoogleTest built from ${RTOC_GTEST_SOURCE_DIR}")
+endif()
 include(GoogleTest)
+
+# RTOC_TESTS: optional list of test executables to build (default: all). The aarch64-ci
+# preset builds a subset so that the emulated run fits the CI budget.
+set(RTOC_TESTS "" CACHE STRING "Test executables to build (empty: all)")
 
 # Shared main + replacement global operator new (an OBJECT library, so that the
 # replacement operators are always linked in).
@@ -15,6 +32,9 @@ rtoc_strict_warnings(rtoc_test_support)
 
 # rtoc_add_test(<name> <sources>...): one gtest executable, each TEST a ctest case.
 function(rtoc_add_test name)
+  if(RTOC_TESTS AND NOT name IN_LIST RTOC_TESTS)
+    return()
+  endif()
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE rtoc_test_support)
   rtoc_strict_warnings(${name})
@@ -50,11 +70,13 @@ if(TARGET rtoc::ipopt)
 endif()
 
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
-add_executable(test_no_exceptions core/test_no_exceptions.cpp)
-target_link_libraries(test_no_exceptions PRIVATE rtoc::rtoc)
-rtoc_strict_warnings(test_no_exceptions)
-target_compile_options(test_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
-add_test(NAME core.no_exceptions_no_rtti COMMAND test_no_exceptions)
+if(NOT RTOC_TESTS OR test_no_exceptions IN_LIST RTOC_TESTS)
+  add_executable(test_no_exceptions core/test_no_exceptions.cpp)
+  target_link_libraries(test_no_exceptions PRIVATE rtoc::rtoc)
+  rtoc_strict_warnings(test_no_exceptions)
+  target_compile_options(test_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
+  add_test(NAME core.no_exceptions_no_rtti COMMAND test_no_exceptions)
+endif()
 
 # Downstream consumers of the package (installed tree and add_subdirectory).
 if(NOT CMAKE_CROSSCOMPILING)
