@@ -13,6 +13,7 @@
 #include <rtoc/models/cartpole.hpp>
 #include <rtoc/tube/lp.hpp>
 #include <rtoc/tube/mrpi.hpp>
+#include <rtoc/tube/reference_problems.hpp>
 #include <rtoc/tube/sets.hpp>
 #include <rtoc/tube/tube_mpc.hpp>
 
@@ -102,38 +103,15 @@ void BM_DenseLpSupport_4x16(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_DenseLpSupport_4x16, 4, 16);
 BENCHMARK_TEMPLATE(BM_DenseLpSupport_4x16, rtoc::Dynamic, rtoc::Dynamic);
 
-struct DoubleIntegrator {
-  Eigen::Matrix2d a, q, p;
-  Eigen::Vector2d b;
-  Eigen::Matrix<double, 1, 1> r;
-  Eigen::RowVector2d k;
-  rtoc::HPolytope<double, 2, 1> x{2, 1};
-  rtoc::HPolytope<double, 1, 2> u{1, 2};
-  DoubleIntegrator() {
-    a << 1, 1, 0, 1;
-    b << 0.5, 1;
-    q.setIdentity();
-    r(0) = 0.01;
-    const auto dare = rtoc::solve_dare<double, 2, 1>(a, b, q, r);
-    k = -dare.K;
-    p = dare.P;
-    x.F << 0, 1;
-    x.g << 2;
-    u.F << 1, -1;
-    u.g << 1, 1;
-  }
-};
-
 // Closed loop from x0 = (-5, -2) with random-vertex disturbances, restarted every 40 steps
 // so that the timing covers transients (constraints active) and the steady state.
 void BM_TubeMpcStep_DoubleIntegrator(benchmark::State& state) {
-  DoubleIntegrator d;
-  rtoc::Box<double, 2> w(Eigen::Vector2d::Zero(), Eigen::Vector2d::Constant(0.1));
-  const auto mrpi = rtoc::compute_mrpi<double, 2>(Eigen::Matrix2d(d.a + d.b * d.k), w, 1e-3);
+  const rtoc::reference::DoubleIntegratorTube<double> d;
+  const auto mrpi = rtoc::compute_mrpi<double, 2>(d.closed_loop(), d.W, 1e-3);
   rtoc::TubeMpcSettings<double> settings;
   settings.initial_state = state.range(0) ? rtoc::TubeInitialState::Free : rtoc::TubeInitialState::Fixed;
   rtoc::TubeMpc<double, 2, 1, 9> mpc(settings);
-  mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, mrpi.set.to_zonotope(), d.k, d.p);
+  mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, mrpi.set.to_zonotope(), d.K, d.P);
   std::mt19937 gen(1);
   std::bernoulli_distribution coin(0.5);
   Eigen::Vector2d x(-5, -2);
@@ -147,7 +125,7 @@ void BM_TubeMpcStep_DoubleIntegrator(benchmark::State& state) {
     mpc.step(x);
     iters += mpc.info().qp_iterations;
     ++steps;
-    x = d.a * x + d.b * mpc.u() + Eigen::Vector2d(coin(gen) ? 0.1 : -0.1, coin(gen) ? 0.1 : -0.1);
+    x = d.A * x + d.B * mpc.u() + Eigen::Vector2d(coin(gen) ? 0.1 : -0.1, coin(gen) ? 0.1 : -0.1);
   }
   state.counters["qp_iter"] = double(iters) / double(steps);
   state.counters["general_rows"] = double(mpc.general_rows());

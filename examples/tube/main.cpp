@@ -16,9 +16,9 @@
 #include <random>
 #include <vector>
 
-#include <rtoc/lqr/dare.hpp>
 #include <rtoc/rt/latency_histogram.hpp>
 #include <rtoc/tube/mrpi.hpp>
+#include <rtoc/tube/reference_problems.hpp>
 #include <rtoc/tube/sets.hpp>
 #include <rtoc/tube/tube_mpc.hpp>
 
@@ -57,17 +57,12 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--svg") && i + 1 < argc) svg_path = argv[++i];
   }
 
-  Eigen::Matrix2d a, q;
-  a << 1, 1, 0, 1;
-  q.setIdentity();
-  const V2 b(0.5, 1);
-  const Eigen::Matrix<double, 1, 1> r(0.01);
-  const auto dare = rtoc::solve_dare<double, 2, 1>(a, b, q, r);
-  if (dare.status != rtoc::Status::Success) return 1;
-  const Eigen::RowVector2d k = -dare.K;
-  const Eigen::Matrix2d ak = a + b * k;
-
-  rtoc::Box<double, 2> w(V2::Zero(), V2::Constant(0.1));
+  const rtoc::reference::DoubleIntegratorTube<double> d;
+  const Eigen::Matrix2d& a = d.A;
+  const V2& b = d.B;
+  const Eigen::RowVector2d& k = d.K;
+  const Eigen::Matrix2d ak = d.closed_loop();
+  const rtoc::Box<double, 2>& w = d.W;
   const auto t0 = std::chrono::steady_clock::now();
   const auto mrpi = rtoc::compute_mrpi<double, 2>(ak, w, 1e-3);
   const double mrpi_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
@@ -77,18 +72,11 @@ int main(int argc, char** argv) {
   std::printf("mRPI (eps = 1e-3): s = %d, alpha = %.3e, M(s) = %.4f, %.0f us; Z within |x1| <= %.4f, |x2| <= %.4f\n",
               mrpi.s, mrpi.alpha, mrpi.M, mrpi_us, mrpi.set.support(V2(1, 0)), mrpi.set.support(V2(0, 1)));
 
-  rtoc::HPolytope<double, 2, 1> xset(2, 1);
-  xset.F << 0, 1;
-  xset.g << 2;
-  rtoc::HPolytope<double, 1, 2> uset(1, 2);
-  uset.F << 1, -1;
-  uset.g << 1, 1;
-
   rtoc::TubeMpcSettings<double> fs;
   fs.initial_state = rtoc::TubeInitialState::Free;
   rtoc::TubeMpc<double, 2, 1, 9> fixed, freex(fs);
-  if (fixed.setup(a, b, q, r, xset, uset, z, k, dare.P) != rtoc::Status::Success ||
-      freex.setup(a, b, q, r, xset, uset, z, k, dare.P) != rtoc::Status::Success) {
+  if (fixed.setup(d.A, d.B, d.Q, d.R, d.X, d.U, z, d.K, d.P) != rtoc::Status::Success ||
+      freex.setup(d.A, d.B, d.Q, d.R, d.X, d.U, z, d.K, d.P) != rtoc::Status::Success) {
     std::printf("setup failed\n");
     return 1;
   }
@@ -99,7 +87,7 @@ int main(int argc, char** argv) {
   std::mt19937 rng(3);
   std::bernoulli_distribution coin(0.5);
   std::vector<V2> real, nominal;
-  V2 x(-5, -2);
+  V2 x = d.x0;
   for (int t = 0; t < 20; ++t) {
     freex.step(x);
     real.push_back(x);

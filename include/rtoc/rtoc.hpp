@@ -41,6 +41,7 @@
 #include "rtoc/safety/control_affine.hpp"
 #include "rtoc/tube/lp.hpp"
 #include "rtoc/tube/mrpi.hpp"
+#include "rtoc/tube/reference_problems.hpp"
 #include "rtoc/tube/sets.hpp"
 #include "rtoc/tube/tightening.hpp"
 #include "rtoc/tube/tube_mpc.hpp"

@@ -18,6 +18,7 @@
 #include "rtoc/qp/dense_qp.hpp"
 #include "rtoc/tube/lp.hpp"
 #include "rtoc/tube/mrpi.hpp"
+#include "rtoc/tube/reference_problems.hpp"
 #include "rtoc/tube/sets.hpp"
 #include "rtoc/tube/tightening.hpp"
 #include "rtoc/tube/tube_mpc.hpp"
@@ -515,31 +516,8 @@ TEST(Tightening, MaximalInvariantSetIsInvariantAndMaximal) {
 
 // --- tube MPC -------------------------------------------------------------------------
 
-struct DoubleIntegratorTube {
-  Eigen::Matrix2d a, q;
-  Eigen::Vector2d b;
-  Eigen::Matrix<double, 1, 1> r;
-  Eigen::RowVector2d k;
-  Eigen::Matrix2d p;
-  rtoc::HPolytope<double, 2, 1> x{2, 1};
-  rtoc::HPolytope<double, 1, 2> u{1, 2};
-  rtoc::Box<double, 2> w{V2::Zero(), V2::Constant(0.1)};
-
-  DoubleIntegratorTube() {
-    // Mayne, Seron & Raković 2005, Sec. 5: x2 <= 2, |u| <= 1, |w|_inf <= 0.1, Q = I, R = 0.01.
-    a << 1, 1, 0, 1;
-    b << 0.5, 1;
-    q.setIdentity();
-    r(0) = 0.01;
-    const auto dare = rtoc::solve_dare<double, 2, 1>(a, b, q, r);
-    k = -dare.K;
-    p = dare.P;
-    x.F << 0, 1;
-    x.g << 2;
-    u.F << 1, -1;
-    u.g << 1, 1;
-  }
-};
+// Mayne, Seron & Raković 2005, Sec. 5: x2 <= 2, |u| <= 1, |w|_inf <= 0.1, Q = I, R = 0.01.
+using DoubleIntegratorTube = rtoc::reference::DoubleIntegratorTube<double>;
 
 // Disturbance policies: vertices at random, uniform in W, and an adversary that pushes the
 // velocity towards its bound and switches sign every 7 steps.
@@ -563,15 +541,15 @@ V2 disturbance(int policy, int t, const V2& x, std::mt19937& rng) {
 // is solved (recursive feasibility, Mayne et al. 2005, Thm 1).
 TEST(TubeMpc, DoubleIntegratorNeverViolatesConstraints) {
   DoubleIntegratorTube d;
-  const Eigen::Matrix2d ak = d.a + d.b * d.k;
-  const auto mrpi = rtoc::compute_mrpi<double, 2>(ak, d.w, 1e-3);
+  const Eigen::Matrix2d ak = d.A + d.B * d.K;
+  const auto mrpi = rtoc::compute_mrpi<double, 2>(ak, d.W, 1e-3);
   ASSERT_EQ(mrpi.status, Status::Success);
   const auto zono = mrpi.set.to_zonotope();
   for (auto init : {rtoc::TubeInitialState::Fixed, rtoc::TubeInitialState::Free}) {
     rtoc::TubeMpcSettings<double> settings;
     settings.initial_state = init;
     rtoc::TubeMpc<double, 2, 1, 9> mpc(settings);
-    ASSERT_EQ(mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, zono, d.k, d.p), Status::Success);
+    ASSERT_EQ(mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, zono, d.K, d.P), Status::Success);
     std::mt19937 rng(42);
     V2 x(-5, -2);
     double max_x2 = -kInf, max_u = 0;
@@ -587,7 +565,7 @@ TEST(TubeMpc, DoubleIntegratorNeverViolatesConstraints) {
       retries += mpc.info().retried;
       const double u = mpc.u()(0);
       max_u = std::max(max_u, std::abs(u));
-      x = d.a * x + d.b * u + disturbance((t / 250) % 3, t, x, rng);
+      x = d.A * x + d.B * u + disturbance((t / 250) % 3, t, x, rng);
       max_x2 = std::max(max_x2, x(1));
     }
     EXPECT_EQ(failures, 0) << int(init);
@@ -600,6 +578,24 @@ TEST(TubeMpc, DoubleIntegratorNeverViolatesConstraints) {
   }
 }
 
+// design_tube = DARE + compute_mrpi: the same K, P and set as the two calls made by hand
+// (identical arithmetic: equal to the last bit); an uncontrollable unstable pair is refused.
+TEST(TubeMpc, DesignTubeIsDareThenMrpi) {
+  DoubleIntegratorTube d;
+  const auto t = rtoc::design_tube<double, 2, 1>(d.A, d.B, d.Q, d.R, d.W, 1e-3);
+  ASSERT_EQ(t.status, Status::Success);
+  EXPECT_EQ(t.K, d.K);
+  EXPECT_EQ(t.P, d.P);
+  const auto m = rtoc::compute_mrpi<double, 2>(d.closed_loop(), d.W, 1e-3);
+  EXPECT_EQ(t.mrpi.s, m.s);
+  EXPECT_EQ(t.mrpi.alpha, m.alpha);
+  Eigen::Vector2d bz(0.5, 0.0);  // B reaches x1 only, and the mode x2+ = 1.2 x2 is unstable
+  Eigen::Matrix2d au;
+  au << 1.0, 0.0, 0.0, 1.2;
+  const auto bad = rtoc::design_tube<double, 2, 1>(au, bz, d.Q, d.R, d.W, 1e-3);
+  EXPECT_EQ(bad.status, Status::NotStabilizable);
+}
+
 // Without tightening (Z = {0}: nominal MPC on the original constraints) the same adversary
 // drives the velocity above its bound or the QP infeasible: the test above can fail.
 TEST(TubeMpc, WithoutTighteningTheAdversaryWins) {
@@ -608,7 +604,7 @@ TEST(TubeMpc, WithoutTighteningTheAdversaryWins) {
   rtoc::TubeMpcSettings<double> settings;
   settings.terminal = rtoc::TubeTerminal::Tightened;
   rtoc::TubeMpc<double, 2, 1, 9> mpc(settings);
-  ASSERT_EQ(mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, zero, d.k, d.p), Status::Success);
+  ASSERT_EQ(mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, zero, d.K, d.P), Status::Success);
   std::mt19937 rng(42);
   V2 x(-5, -2);
   bool violated = false;
@@ -616,7 +612,7 @@ TEST(TubeMpc, WithoutTighteningTheAdversaryWins) {
     // Plain MPC: re-plan from the measured state every step.
     mpc.reset();
     const Status s = mpc.step(x);
-    x = d.a * x + d.b * mpc.u()(0) + V2(0.1, 0.1);
+    x = d.A * x + d.B * mpc.u()(0) + V2(0.1, 0.1);
     violated = s != Status::Success || x(1) > 2.0 + 1e-7;
   }
   EXPECT_TRUE(violated);
@@ -628,10 +624,10 @@ TEST(TubeMpc, WithoutTighteningTheAdversaryWins) {
 // active, so the input error is O(sqrt(tol)) at worst... measured ~1e-9.
 TEST(TubeMpc, FirstPlanMatchesCondensedDenseQp) {
   DoubleIntegratorTube d;
-  const auto mrpi = rtoc::compute_mrpi<double, 2>(d.a + d.b * d.k, d.w, 1e-3);
+  const auto mrpi = rtoc::compute_mrpi<double, 2>(d.A + d.B * d.K, d.W, 1e-3);
   constexpr int N = 9;
   rtoc::TubeMpc<double, 2, 1, N> mpc;
-  ASSERT_EQ(mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, mrpi.set, d.k, d.p), Status::Success);
+  ASSERT_EQ(mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, mrpi.set, d.K, d.P), Status::Success);
   const V2 x0(-5, -2);
   ASSERT_EQ(mpc.step(x0), Status::Success);
   // Condensed: x_k = A^k x0 + sum_j A^{k-1-j} B u_j.
@@ -641,15 +637,15 @@ TEST(TubeMpc, FirstPlanMatchesCondensedDenseQp) {
     phi.middleRows(2 * kk, 2) = ap;
     for (int j = 0; j < kk; ++j) {
       Eigen::Matrix2d p = Eigen::Matrix2d::Identity();
-      for (int i = 0; i < kk - 1 - j; ++i) p = d.a * p;
-      gam.block(2 * kk, j, 2, 1) = p * d.b;
+      for (int i = 0; i < kk - 1 - j; ++i) p = d.A * p;
+      gam.block(2 * kk, j, 2, 1) = p * d.B;
     }
-    ap = d.a * ap;
+    ap = d.A * ap;
   }
   MatX qbar = MatX::Zero(2 * (N + 1), 2 * (N + 1));
-  for (int kk = 0; kk < N; ++kk) qbar.block(2 * kk, 2 * kk, 2, 2) = d.q;
-  qbar.block(2 * N, 2 * N, 2, 2) = d.p;
-  const MatX h = gam.transpose() * qbar * gam + d.r(0) * MatX::Identity(N, N);
+  for (int kk = 0; kk < N; ++kk) qbar.block(2 * kk, 2 * kk, 2, 2) = d.Q;
+  qbar.block(2 * N, 2 * N, 2, 2) = d.P;
+  const MatX h = gam.transpose() * qbar * gam + d.R(0) * MatX::Identity(N, N);
   const VecX g = gam.transpose() * qbar * phi * x0;
   // Rows: tightened X at k = 1..N-1, terminal set at N; input bounds from the tightened U.
   const auto& xt = mpc.tightened_state_set();
@@ -731,12 +727,12 @@ TEST(TubeMpc, LinearisedCartPoleKeepsTrackAndInputLimits) {
 
 TEST(TubeMpc, StepDoesNotAllocateAndRejectsBadInput) {
   DoubleIntegratorTube d;
-  const auto mrpi = rtoc::compute_mrpi<double, 2>(d.a + d.b * d.k, d.w, 1e-3);
+  const auto mrpi = rtoc::compute_mrpi<double, 2>(d.A + d.B * d.K, d.W, 1e-3);
   rtoc::TubeMpcSettings<double> settings;
   settings.initial_state = rtoc::TubeInitialState::Free;
   rtoc::TubeMpc<double, 2, 1, 9> mpc(settings);
   EXPECT_EQ(mpc.step(V2(-5, -2)), Status::InvalidInput);  // before setup
-  ASSERT_EQ(mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, mrpi.set.to_zonotope(), d.k, d.p), Status::Success);
+  ASSERT_EQ(mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, mrpi.set.to_zonotope(), d.K, d.P), Status::Success);
   ASSERT_EQ(mpc.step(V2(-5, -2)), Status::Success);
   {
     rtoc::testing::AllocationScope scope;
@@ -757,28 +753,28 @@ TEST(TubeMpc, StepDoesNotAllocateAndRejectsBadInput) {
   rtoc::TubeMpcSettings<double> one = settings;
   one.qp.max_iterations = 1;
   rtoc::TubeMpc<double, 2, 1, 9> capped(one);
-  ASSERT_EQ(capped.setup(d.a, d.b, d.q, d.r, d.x, d.u, mrpi.set.to_zonotope(), d.k, d.p), Status::Success);
+  ASSERT_EQ(capped.setup(d.A, d.B, d.Q, d.R, d.X, d.U, mrpi.set.to_zonotope(), d.K, d.P), Status::Success);
   EXPECT_EQ(capped.step(V2(-5, -2)), Status::MaxIterations);
   EXPECT_TRUE(capped.info().fallback);
-  EXPECT_NEAR(capped.u()(0), (d.k * V2(-5, -2))(0), 1e-15);
+  EXPECT_NEAR(capped.u()(0), (d.K * V2(-5, -2))(0), 1e-15);
   // Disturbance set too large for the input: the tightened input set is empty.
   rtoc::Box<double, 2> huge(V2::Zero(), V2::Constant(3.0));
-  const auto big = rtoc::compute_mrpi<double, 2>(d.a + d.b * d.k, huge, 1e-3);
+  const auto big = rtoc::compute_mrpi<double, 2>(d.A + d.B * d.K, huge, 1e-3);
   ASSERT_EQ(big.status, Status::Success);
-  EXPECT_EQ(mpc.setup(d.a, d.b, d.q, d.r, d.x, d.u, big.set.to_zonotope(), d.k, d.p), Status::Infeasible);
-  Eigen::Matrix2d bad = d.a;
+  EXPECT_EQ(mpc.setup(d.A, d.B, d.Q, d.R, d.X, d.U, big.set.to_zonotope(), d.K, d.P), Status::Infeasible);
+  Eigen::Matrix2d bad = d.A;
   bad(0, 0) = kInf;
-  EXPECT_EQ(mpc.setup(bad, d.b, d.q, d.r, d.x, d.u, mrpi.set, d.k, d.p), Status::InvalidInput);
+  EXPECT_EQ(mpc.setup(bad, d.B, d.Q, d.R, d.X, d.U, mrpi.set, d.K, d.P), Status::InvalidInput);
 }
 
 // Single precision: the tube of the double integrator in float agrees with double to
 // float rounding of the support values (1e-4 relative: sums of ~s * 4 terms in float).
 TEST(TubeMpc, FloatMatchesDouble) {
   DoubleIntegratorTube d;
-  const Eigen::Matrix2d ak = d.a + d.b * d.k;
-  const auto rd = rtoc::compute_mrpi<double, 2>(ak, d.w, 1e-3);
-  rtoc::Box<float, 2> wf(Eigen::Vector2f::Zero(), Eigen::Vector2f::Constant(0.1f));
-  const auto rf = rtoc::compute_mrpi<float, 2>(Eigen::Matrix2f(ak.cast<float>()), wf, 1e-3f);
+  const Eigen::Matrix2d ak = d.A + d.B * d.K;
+  const auto rd = rtoc::compute_mrpi<double, 2>(ak, d.W, 1e-3);
+  const rtoc::reference::DoubleIntegratorTube<float> df;  // the same problem, DARE in float
+  const auto rf = rtoc::compute_mrpi<float, 2>(df.closed_loop(), df.W, 1e-3f);
   ASSERT_EQ(rf.status, Status::Success);
   EXPECT_EQ(rf.s, rd.s);
   for (int t = 0; t < 8; ++t) {
@@ -789,18 +785,9 @@ TEST(TubeMpc, FloatMatchesDouble) {
   // 1e-5 relative tolerances: ~100 float epsilons, what single precision can certify.
   fs.qp.tol_stationarity = fs.qp.tol_equality = fs.qp.tol_inequality = fs.qp.tol_complementarity = 1e-5f;
   rtoc::TubeMpc<float, 2, 1, 9> mpc(fs);
-  rtoc::HPolytope<float, 2, 1> xf(2, 1);
-  xf.F << 0, 1;
-  xf.g << 2;
-  rtoc::HPolytope<float, 1, 2> uf(1, 2);
-  uf.F << 1, -1;
-  uf.g << 1, 1;
-  ASSERT_EQ(mpc.setup(Eigen::Matrix2f(d.a.cast<float>()), Eigen::Vector2f(d.b.cast<float>()),
-                      Eigen::Matrix2f(d.q.cast<float>()), Eigen::Matrix<float, 1, 1>(0.01f), xf, uf, rf.set,
-                      Eigen::RowVector2f(d.k.cast<float>()), Eigen::Matrix2f(d.p.cast<float>())),
-            Status::Success);
+  ASSERT_EQ(mpc.setup(df.A, df.B, df.Q, df.R, df.X, df.U, rf.set, df.K, df.P), Status::Success);
   rtoc::TubeMpc<double, 2, 1, 9> mpcd;
-  ASSERT_EQ(mpcd.setup(d.a, d.b, d.q, d.r, d.x, d.u, rd.set, d.k, d.p), Status::Success);
+  ASSERT_EQ(mpcd.setup(d.A, d.B, d.Q, d.R, d.X, d.U, rd.set, d.K, d.P), Status::Success);
   ASSERT_EQ(mpc.step(Eigen::Vector2f(-5, -2)), Status::Success);
   ASSERT_EQ(mpcd.step(V2(-5, -2)), Status::Success);
   EXPECT_NEAR(mpc.u()(0), mpcd.u()(0), 1e-3);  // float IPM tolerance ~1e-4 on active rows

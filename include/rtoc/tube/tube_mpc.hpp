@@ -46,8 +46,10 @@
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
+#include "rtoc/lqr/dare.hpp"
 #include "rtoc/qp/ocp_qp.hpp"
 #include "rtoc/qp/riccati_ipm.hpp"
+#include "rtoc/tube/mrpi.hpp"
 #include "rtoc/tube/sets.hpp"
 #include "rtoc/tube/tightening.hpp"
 
@@ -393,5 +395,38 @@ class TubeMpc {
   bool initialized_ = false;
   bool have_plan_ = false;
 };
+
+/// \brief The default offline design of `TubeMpc`: the LQR gain and cost-to-go of (A, B, Q, R)
+/// and the epsilon-outer mRPI set of the closed loop.
+template <typename Scalar, int NX, int NU, typename WSet>
+struct TubeDesign {
+  Status status = Status::InvalidInput;  ///< of the DARE, then of compute_mrpi
+  Mat<Scalar, NU, NX> K;                 ///< ancillary gain, u = ub + K e (K = -K_dare)
+  SqMat<Scalar, NX> P;                   ///< terminal weight (DARE solution)
+  MrpiResult<Scalar, NX, WSet> mrpi;     ///< Z = mrpi.set
+  TubeDesign(const WSet& w, Index nx, Index nu)
+      : K(Mat<Scalar, NU, NX>::Zero(nu, nx)), P(SqMat<Scalar, NX>::Zero(nx, nx)), mrpi(w, nx) {}
+};
+
+/// \brief K and P from the DARE (lqr/dare.hpp), then `compute_mrpi(A + B K, W, epsilon)`.
+/// \return design.status: the DARE's status when it fails (NotStabilizable, InvalidInput, ...),
+///         else compute_mrpi's. Offline (allocates).
+template <typename Scalar, int NX, int NU, typename WSet>
+TubeDesign<Scalar, NX, NU, WSet> design_tube(const SqMat<Scalar, NX>& a, const Mat<Scalar, NX, NU>& b,
+                                             const SqMat<Scalar, NX>& q, const SqMat<Scalar, NU>& r, const WSet& w,
+                                             Scalar epsilon, const MrpiSettings& settings = {}) {
+  TubeDesign<Scalar, NX, NU, WSet> d(w, a.rows(), b.cols());
+  const auto dare = solve_dare<Scalar, NX, NU>(a, b, q, r);
+  if (dare.status != Status::Success) {
+    d.status = dare.status;
+    return d;
+  }
+  d.K = -dare.K;
+  d.P = dare.P;
+  const SqMat<Scalar, NX> ak = a + b * d.K;
+  d.mrpi = compute_mrpi<Scalar, NX>(ak, w, epsilon, settings);
+  d.status = d.mrpi.status;
+  return d;
+}
 
 }  // namespace rtoc
