@@ -136,7 +136,7 @@ BENCHMARK(BM_TubeMpcStep_DoubleIntegrator)->Arg(0)->Arg(1)->Unit(benchmark::kMic
 void BM_TubeMpcStep_CartPole(benchmark::State& state) {
   using CP = rtoc::models::CartPole<double>;
   rtoc::Rk4<CP> rk(CP{}, 0.05);
-  Eigen::Vector4d xu(0, M_PI, 0, 0), xn;
+  Eigen::Vector4d xu(0, M_PI, 0, 0), xn = Eigen::Vector4d::Zero();
   Eigen::Matrix4d a;
   Eigen::Vector4d b;
   rk.step(xu, Eigen::Matrix<double, 1, 1>::Zero(), xn, a, b);

@@ -18,7 +18,7 @@ int main() {
   double prev = 0;
   for (double dt : {0.04, 0.02, 0.01, 0.005}) {
     rtoc::Rk4<CartPole> rk4(cp, dt);
-    CartPole::State x(0.0, 2.5, 0.0, 0.0), xn;
+    CartPole::State x(0.0, 2.5, 0.0, 0.0), xn = CartPole::State::Zero();
     const CartPole::Input u = CartPole::Input::Zero();
     const double e0 = cp.energy(x);
     double worst = 0;
@@ -39,7 +39,7 @@ int main() {
   Quad quad;
   for (double dt : {0.02, 0.01}) {
     rtoc::Rk4<Quad> rk4(quad, dt);
-    Quad::State x = quad.hover_state(Quad::V3(0, 0, 1)), xn;
+    Quad::State x = quad.hover_state(Quad::V3(0, 0, 1)), xn = Quad::State::Zero();
     // Torque-free rotation with a nonzero rate tilts the thrust: start with zero rate for a
     // true hover, and separately report the normalisation on a spinning body.
     const int steps = static_cast<int>(std::lround(10.0 / dt));

@@ -65,7 +65,7 @@ bool quadrotor() {
   ocp.cost.make_time_varying(kN);  // per-stage references for the figure-eight
   rtoc::RtiNmpc<Ocp, kN> mpc(ocp);
   rtoc::Rk4<Quad> plant(quad, dt);
-  Quad::State x = quad.hover_state(Eigen::Vector3d(0, 0, 1)), xn;
+  Quad::State x = quad.hover_state(Eigen::Vector3d(0, 0, 1)), xn = Quad::State::Zero();
   mpc.initialize(x, quad.hover_input());
 
   // LQR about hover at the current target for the fallback chain.
@@ -150,7 +150,7 @@ bool cartpole() {
   ocp.cost.make_time_varying(kN);
   rtoc::RtiNmpc<Ocp, kN> mpc(ocp);
   rtoc::Rk4<CartPole> plant(CartPole{}, dt);
-  Eigen::Vector4d x = Eigen::Vector4d::Zero(), xn;
+  Eigen::Vector4d x = Eigen::Vector4d::Zero(), xn = Eigen::Vector4d::Zero();
   // Warm start: the plan's first N stages.
   for (int k = 0; k <= kN; ++k) mpc.set_guess(k, ddp.states()[size_t(k)], ddp.inputs()[size_t(std::min(k, kN - 1))]);
 

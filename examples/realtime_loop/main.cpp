@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
   Ocp ocp = rtoc::reference::quadrotor_ocp<double>(target);
   rtoc::RtiNmpc<Ocp, kN> mpc(ocp);
   rtoc::Rk4<Quad> plant(quad, period);
-  Quad::State x = quad.hover_state(Eigen::Vector3d(0, 0, 1)), xn;
+  Quad::State x = quad.hover_state(Eigen::Vector3d(0, 0, 1)), xn = Quad::State::Zero();
   mpc.initialize(x, quad.hover_input());
 
   // Fallback chain: LQR about hover at the target, safe stop = hover thrust.
