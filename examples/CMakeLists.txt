@@ -32,7 +32,12 @@ endif()
 
 rtoc_add_example(example_nmpc nmpc/main.cpp)
 if(RTOC_BUILD_TESTS)
-  add_test(NAME example.nmpc COMMAND example_nmpc)
+  # Under emulation (cross builds) wall-clock budgets are meaningless: disable them.
+  if(CMAKE_CROSSCOMPILING)
+    add_test(NAME example.nmpc COMMAND example_nmpc --budget-ms 0)
+  else()
+    add_test(NAME example.nmpc COMMAND example_nmpc)
+  endif()
   set_tests_properties(example.nmpc PROPERTIES LABELS example)
 endif()
 

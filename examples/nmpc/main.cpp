@@ -11,6 +11,8 @@
 // cart-pole ends upright (|theta - pi| < 0.05 after the kicks).
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <vector>
 
 #include <rtoc/core/integrator.hpp>
@@ -23,6 +25,8 @@
 #include <rtoc/rt/latency_histogram.hpp>
 
 namespace {
+
+std::int64_t g_budget_ns = 20'000'000;  // fallback chain's primary budget (--budget-ms)
 
 constexpr double kPi = 3.14159265358979323846;
 using Clock = std::chrono::steady_clock;
@@ -83,7 +87,7 @@ bool quadrotor() {
   cs.u_min = Eigen::Vector4d::Zero();
   cs.u_max = Eigen::Vector4d::Constant(10);
   cs.u_last_resort = quad.hover_input();
-  cs.time_budget_ns = 20'000'000;  // 20 ms: a missed deadline at 50 Hz falls back
+  cs.time_budget_ns = g_budget_ns;  // 20 ms by default: a missed deadline at 50 Hz falls back
   Chain chain(cs, dare.K, quad.hover_state(Eigen::Vector3d(1, 0.5, 1.5)), quad.hover_input());
   rtoc::LatencyHistogram latency;
   auto primary = mpc_primary(mpc, latency);
@@ -163,7 +167,7 @@ bool cartpole() {
   cs.u_min = U1(-10);
   cs.u_max = U1(10);
   cs.u_last_resort = U1(0);
-  cs.time_budget_ns = 20'000'000;
+  cs.time_budget_ns = g_budget_ns;
   Chain chain(cs, dare.K, up, U1::Zero());
   rtoc::LatencyHistogram latency;
   auto primary = mpc_primary(mpc, latency);
@@ -199,7 +203,11 @@ bool cartpole() {
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
+  // --budget-ms 0 disables the time budget (emulated or instrumented runs, where wall-clock
+  // time says nothing about the target).
+  for (int i = 1; i + 1 < argc; ++i)
+    if (!std::strcmp(argv[i], "--budget-ms")) g_budget_ns = std::int64_t(std::atof(argv[i + 1]) * 1e6);
   const bool q = quadrotor();
   const bool c = cartpole();
   std::printf("%s\n", q && c ? "nmpc example: OK" : "nmpc example: FAILED");

@@ -330,7 +330,10 @@ TEST(Quadrotor, HoverIsAnEquilibriumAndThrustActsAlongBodyZ) {
     const Eigen::Quaterniond q(x(3), x(4), x(5), x(6));
     const Eigen::Vector3d expected = q.toRotationMatrix().col(2) * 4 * thrust / m.mass - Eigen::Vector3d(0, 0, m.gravity);
     EXPECT_LT((xd.segment<3>(7) - expected).norm(), 1e-13);
-    EXPECT_LT(xd.tail<3>().norm(), 1e-15);  // equal thrusts: no torque, no rate
+    // Equal thrusts: no torque, no rate. Zero exactly without FMA contraction; with it (GCC's
+    // default -ffp-contract=fast on aarch64) the rounding error of one product remains,
+    // ~eps |T L / J| ~ 1e-15, hence 1e-13.
+    EXPECT_LT(xd.tail<3>().norm(), 1e-13);
   }
   // Mixer: rotor 4 alone gives +L roll torque and +c yaw torque.
   m.f(m.hover_state(), Quad::Input(0, 0, 0, 1), xd);
