@@ -41,44 +41,38 @@ Status pontryagin_difference(const HPolytope<Scalar, N, NF>& x, const Set& s, HP
   return out.is_empty() ? Status::Infeasible : Status::Success;
 }
 
+/// \brief The rows `idx` of p, in that order (an offline helper: allocates).
+template <typename Scalar, int N, int NF>
+HPolytopeX<Scalar, N> select_rows(const HPolytope<Scalar, N, NF>& p, const std::vector<Index>& idx) {
+  Mat<Scalar, Dynamic, N> f(Index(idx.size()), p.dim());
+  Vec<Scalar, Dynamic> g(Index(idx.size()));
+  for (size_t j = 0; j < idx.size(); ++j) {
+    f.row(Index(j)) = p.F.row(idx[j]);
+    g(Index(j)) = p.g(idx[j]);
+  }
+  return HPolytopeX<Scalar, N>(f, g);
+}
+
 /// \brief Removes the rows of `p` implied by the others (an LP per row: row i is redundant
-/// when `max f_i'x` over the other rows is `<= g_i + tol max(1, |g_i|)`), and exact duplicates.
+/// when `max f_i'x` over the other kept rows is `<= g_i + tol max(1, |g_i|)`), and exact duplicates.
 /// \return InvalidInput for NaN/Inf, Infeasible when p is empty, Success otherwise.
 template <typename Scalar, int N>
 Status remove_redundant_rows(HPolytopeX<Scalar, N>& p, Scalar tol = Scalar(1e-9)) {
   if (!all_finite(p.F) || !all_finite(p.g)) return Status::InvalidInput;
   if (p.is_empty()) return Status::Infeasible;
-  const Index n = p.dim();
   std::vector<Index> keep;
   for (Index i = 0; i < p.rows(); ++i) keep.push_back(i);
   for (Index i = p.rows() - 1; i >= 0; --i) {
-    // Rows still kept, without i.
     std::vector<Index> others;
     for (Index j : keep)
       if (j != i) others.push_back(j);
-    if (others.size() == keep.size()) continue;
-    Mat<Scalar, Dynamic, N> f(Index(others.size()), n);
-    Vec<Scalar, Dynamic> g(Index(others.size()));
-    for (size_t j = 0; j < others.size(); ++j) {
-      f.row(Index(j)) = p.F.row(others[j]);
-      g(Index(j)) = p.g(others[j]);
-    }
-    DenseLp<Scalar, Dynamic, Dynamic> lp(DenseLpSettings<Scalar>{}, n, f.rows());
-    const auto& info = lp.solve(-p.F.row(i).transpose(), f, g);
-    if (info.status == Status::Success && -info.objective <= p.g(i) + tol * std::max(Scalar(1), std::abs(p.g(i)))) {
-      std::vector<Index> k2;
-      for (Index j : keep)
-        if (j != i) k2.push_back(j);
-      keep.swap(k2);
-    }
+    const HPolytopeX<Scalar, N> rest = select_rows(p, others);
+    DenseLp<Scalar, Dynamic, Dynamic> lp(DenseLpSettings<Scalar>{}, p.dim(), rest.rows());
+    const auto& info = lp.solve(-p.F.row(i).transpose(), rest.F, rest.g);
+    if (info.status == Status::Success && -info.objective <= p.g(i) + tol * std::max(Scalar(1), std::abs(p.g(i))))
+      keep.swap(others);
   }
-  Mat<Scalar, Dynamic, N> f(Index(keep.size()), n);
-  Vec<Scalar, Dynamic> g(Index(keep.size()));
-  for (size_t j = 0; j < keep.size(); ++j) {
-    f.row(Index(j)) = p.F.row(keep[j]);
-    g(Index(j)) = p.g(keep[j]);
-  }
-  p = HPolytopeX<Scalar, N>(f, g);
+  p = select_rows(p, keep);
   return Status::Success;
 }
 

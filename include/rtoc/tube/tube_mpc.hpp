@@ -136,9 +136,8 @@ class TubeMpc {
     HPolytope<Scalar, NX, NFX> xt(x.dim(), x.rows());
     Status s = pontryagin_difference(x, z, xt);
     if (s != Status::Success) return s;
-    const Mat<Scalar, NU, NX> kk = k;
     HPolytope<Scalar, NU, NFU> ut(u.dim(), u.rows());
-    s = pontryagin_difference(u, linear_image(kk, z), ut);
+    s = pontryagin_difference(u, linear_image(k, z), ut);
     if (s != Status::Success) return s;
     xt_ = HPolytopeX<Scalar, NX>(Mat<Scalar, Dynamic, NX>(xt.F), Vec<Scalar, Dynamic>(xt.g));
     ut_ = HPolytopeX<Scalar, NU>(Mat<Scalar, Dynamic, NU>(ut.F), Vec<Scalar, Dynamic>(ut.g));
@@ -198,7 +197,6 @@ class TubeMpc {
       if (term) {
         st.C.topRows(xf_.rows()) = xf_.F;
         st.ug.head(xf_.rows()) = xf_.g;
-        row = xf_.rows();
       } else {
         const bool with_x = kk2 > 0 || settings_.initial_state == TubeInitialState::Free;
         if (with_x) {
@@ -215,10 +213,8 @@ class TubeMpc {
           z_row0_ = row;
           st.C.middleRows(row, fz_.rows()) = fz_;
           st.ug.segment(row, fz_.rows()).setConstant(inf);
-          row += fz_.rows();
         }
       }
-      (void)row;
     }
     qp_.x0_fixed = settings_.initial_state == TubeInitialState::Fixed;
     initialized_ = false;
@@ -276,9 +272,8 @@ class TubeMpc {
     // Nominal state and input at the current plan position.
     if (plan_pos_ < n_) {
       xbar_ = plan_x_.col(plan_pos_);
-      InputVec ub = plan_u_.col(plan_pos_);
       e_ = x - xbar_;
-      u_ = ub;
+      u_ = plan_u_.col(plan_pos_);
       u_.noalias() += k_ * e_;
       xnext_ = plan_x_.col(plan_pos_ + 1);
     } else {
@@ -358,13 +353,7 @@ class TubeMpc {
         rest.push_back(i);
       }
     }
-    Mat<Scalar, Dynamic, D> f(Index(rest.size()), n);
-    Vec<Scalar, Dynamic> g(Index(rest.size()));
-    for (size_t i = 0; i < rest.size(); ++i) {
-      f.row(Index(i)) = p.F.row(rest[i]);
-      g(Index(i)) = p.g(rest[i]);
-    }
-    general = HPolytopeX<Scalar, D>(f, g);
+    general = select_rows(p, rest);
   }
 
   Settings settings_;
