@@ -40,6 +40,8 @@ include(cmake/rtocTargetOptions.cmake)
 
 # Optional adapters (each its own target, defined only when its dependency is found).
 include(cmake/rtocIpopt.cmake)
+include(cmake/rtocMujoco.cmake)
+include(cmake/rtocUrdf.cmake)
 
 # ---------------------------------------------------------------- install
 if(RTOC_INSTALL)

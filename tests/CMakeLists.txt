@@ -69,6 +69,23 @@ if(TARGET rtoc::ipopt)
   endif()
 endif()
 
+# MuJoCo adapter (ext/mujoco): the rtoc models against MuJoCo's dynamics, when found.
+if(TARGET rtoc::mujoco)
+  rtoc_add_test_if_present(test_mujoco ext/test_mujoco.cpp)
+  if(TARGET test_mujoco)
+    target_link_libraries(test_mujoco PRIVATE rtoc::mujoco)
+    target_compile_definitions(test_mujoco PRIVATE RTOC_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+  endif()
+endif()
+# URDF adapter (ext/urdf): model parameters read from the URDF files in examples/, when found.
+if(TARGET rtoc::urdf)
+  rtoc_add_test_if_present(test_urdf ext/test_urdf.cpp)
+  if(TARGET test_urdf)
+    target_link_libraries(test_urdf PRIVATE rtoc::urdf)
+    target_compile_definitions(test_urdf PRIVATE RTOC_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+  endif()
+endif()
+
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 if(NOT RTOC_TESTS OR test_no_exceptions IN_LIST RTOC_TESTS)
   add_executable(test_no_exceptions core/test_no_exceptions.cpp)
