@@ -176,6 +176,19 @@ class IntegratorBase {
 }  // namespace detail
 
 /// \brief Classical Runge–Kutta 4 step with exact sensitivities (see file comment).
+///
+/// Interface (shared with Euler through the integrator base class of this header):
+/// - `Status step(x, u, x_next)`;
+/// - `Status step(x, u, x_next, fx, fu)` with the ambient Jacobians `fx = dF/dx` (nx x nx)
+///   and `fu = dF/du` (nx x nu);
+/// - `Status step_tangent(x, u, x_next, a, b)` with the tangent-space Jacobians `a`
+///   (ndx x ndx) and `b` (ndx x nu);
+///
+/// each returning Success or NumericalFailure and writing its outputs only on Success;
+/// accessors `dt()`, `set_dt(dt)`, `model()` (const and mutable), `state_dim()`,
+/// `tangent_dim()`, `input_dim()`; the types `Scalar`, `Manifold`, `State`, `Input`,
+/// `StateJacobian`, `InputJacobian`, `TangentJacobian`, `TangentInputJacobian` and the
+/// sizes `NX`, `NU`, `NDX`.
 /// \tparam Model a type satisfying the model concept (core/dynamics.hpp)
 template <typename Model>
 class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
@@ -284,6 +297,8 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
   using typename Base::TangentInputJacobian;
   using typename Base::TangentJacobian;
 
+  /// \param[in] model continuous model (copied); Dynamic sizes taken from it
+  /// \param[in] dt    step length (> 0)
   Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) { k_.setZero(); }
 
  private:

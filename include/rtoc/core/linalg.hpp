@@ -121,7 +121,7 @@ struct RegularizationSchedule {
 template <typename Scalar, int N>
 class Cholesky {
  public:
-  using Matrix = SqMat<Scalar, N>;
+  using Matrix = SqMat<Scalar, N>;  ///< n x n matrix type
 
   /// Fixed size: nothing to allocate.
   Cholesky() : Cholesky(N == Dynamic ? 0 : N) {}
@@ -170,6 +170,7 @@ class Cholesky {
     assert(valid_ && "Cholesky::solve_in_place called without a valid factorisation");
     llt_.solveInPlace(b);
   }
+  /// \brief Rvalue overload of solve_in_place() so that blocks can be passed.
   template <typename Derived>
   void solve_in_place(Eigen::MatrixBase<Derived>&& b) const {
     solve_in_place(b);
@@ -218,8 +219,9 @@ class Cholesky {
 template <typename Scalar, int N>
 class Ldlt {
  public:
-  using Matrix = SqMat<Scalar, N>;
+  using Matrix = SqMat<Scalar, N>;  ///< n x n matrix type
 
+  /// Fixed size: nothing to allocate.
   Ldlt() : Ldlt(N == Dynamic ? 0 : N) {}
   /// \param[in] n run-time size; allocates once.
   explicit Ldlt(Index n) : ldlt_(n), n_(n) {
@@ -251,6 +253,7 @@ class Ldlt {
     assert(valid_ && "Ldlt::solve_in_place called without a valid factorisation");
     ldlt_.solveInPlace(b);
   }
+  /// \brief Rvalue overload of solve_in_place() so that blocks can be passed.
   template <typename Derived>
   void solve_in_place(Eigen::MatrixBase<Derived>&& b) const {
     solve_in_place(b);
@@ -290,8 +293,9 @@ class Ldlt {
 template <typename Scalar, int N>
 class Lu {
  public:
-  using Matrix = SqMat<Scalar, N>;
+  using Matrix = SqMat<Scalar, N>;  ///< n x n matrix type (holds L and U in place)
 
+  /// Fixed size: nothing to allocate.
   Lu() : Lu(N == Dynamic ? 0 : N) {}
   /// \param[in] n run-time size; allocates once.
   explicit Lu(Index n) : lu_(n, n), mult_(n), perm_(n), n_(n) {
@@ -362,6 +366,7 @@ class Lu {
       }
     }
   }
+  /// \brief Rvalue overload of solve_in_place() so that blocks can be passed.
   template <typename Derived>
   void solve_in_place(Eigen::MatrixBase<Derived>&& b) const {
     solve_in_place(b);

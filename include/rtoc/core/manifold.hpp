@@ -39,36 +39,46 @@ namespace rtoc {
 /// \tparam N size, fixed or Dynamic (then sizes come from the arguments)
 template <typename Scalar, int N>
 struct EuclideanManifold {
-  static constexpr int nx = N;
-  static constexpr int ndx = N;
-  static constexpr bool is_euclidean = true;
-  using State = Vec<Scalar, N>;
-  using Tangent = Vec<Scalar, N>;
+  static constexpr int nx = N;                ///< ambient size
+  static constexpr int ndx = N;               ///< tangent size (= nx)
+  static constexpr bool is_euclidean = true;  ///< every map is trivial
+  using State = Vec<Scalar, N>;               ///< point of R^N
+  using Tangent = Vec<Scalar, N>;             ///< tangent vector (same type as State)
 
+  /// \brief Tangent coordinate of ambient entry `i`: `i` itself.
   static constexpr Index tangent_index(Index i) noexcept { return i; }
+  /// \brief `out = m` (T is the identity).
   template <typename MM, typename OM>
   static void tangent_columns(const State&, const MM& m, OM& out) {
     out = m;
   }
+  /// \brief `q = h`, `qv = g` (T is the identity).
   template <typename HM, typename GV, typename QM, typename QV>
   static void tangent_hessian(const State&, const HM& h, const GV& g, QM& q, QV& qv) {
     q = h;
     qv = g;
   }
+  /// \brief `y = x + dx`.
   static void integrate(const State& x, const Tangent& dx, State& y) { y = x + dx; }
+  /// \brief `dx = x1 - x0`.
   static void difference(const State& x0, const State& x1, Tangent& dx) { dx = x1 - x0; }
+  /// \brief `j = I` (size of `x`).
   static void jacobian_integrate_dx(const State& x, const Tangent&, SqMat<Scalar, N>& j) {
     j.setIdentity(x.size(), x.size());
   }
+  /// \brief `j0 = -I`, `j1 = I` (size of `x0`).
   static void jacobian_difference(const State& x0, const State&, SqMat<Scalar, N>& j0,
                                   SqMat<Scalar, N>& j1) {
     j1.setIdentity(x0.size(), x0.size());
     j0 = -j1;
   }
+  /// \brief `t = I` (size of `x`).
   static void tangent_map(const State& x, SqMat<Scalar, N>& t) { t.setIdentity(x.size(), x.size()); }
+  /// \brief `t = I` (size of `x`).
   static void tangent_map_inverse(const State& x, SqMat<Scalar, N>& t) {
     t.setIdentity(x.size(), x.size());
   }
+  /// \brief `a = fx`, `b = fu` (tangent and ambient coordinates coincide).
   template <int NU>
   static void tangent_jacobians(const State&, const State&, const SqMat<Scalar, N>& fx,
                                 const Mat<Scalar, N, NU>& fu, SqMat<Scalar, N>& a,
@@ -78,6 +88,7 @@ struct EuclideanManifold {
   }
   /// Nothing to project; InvalidInput when `x` holds NaN/Inf.
   static Status normalize(State& x) { return all_finite(x) ? Status::Success : Status::InvalidInput; }
+  /// \brief No-op: the projection is the identity.
   template <typename Derived>
   static void normalize_jacobian_apply(const State&, Eigen::MatrixBase<Derived>&) {}
 };
@@ -91,25 +102,28 @@ struct EuclideanManifold {
 /// `q <- q / |q|` and returns InvalidInput for a zero, NaN or Inf quaternion.
 template <typename Scalar>
 struct RigidBodyManifold {
-  static constexpr int nx = 13;
-  static constexpr int ndx = 12;
-  static constexpr bool is_euclidean = false;
-  using State = Vec<Scalar, 13>;
-  using Tangent = Vec<Scalar, 12>;
-  using Q = Quat<Scalar>;
-  using V3 = Vec<Scalar, 3>;
+  static constexpr int nx = 13;                ///< ambient size: p, q, v, w
+  static constexpr int ndx = 12;               ///< tangent size: dp, dtheta, dv, dw
+  static constexpr bool is_euclidean = false;  ///< the quaternion block is not a vector space
+  using State = Vec<Scalar, 13>;               ///< `[p(3), q(4), v(3), w(3)]`
+  using Tangent = Vec<Scalar, 12>;             ///< `[dp(3), dtheta(3), dv(3), dw(3)]`
+  using Q = Quat<Scalar>;                      ///< quaternion (w, x, y, z)
+  using V3 = Vec<Scalar, 3>;                   ///< 3-vector
 
+  /// \brief Copy of the quaternion entries 3..6 of `x` (not normalised).
   static Q quat(const State& x) { return x.template segment<4>(3); }
 
   /// Position and velocities are vector-space coordinates; the quaternion (3..6) is not.
   static constexpr Index tangent_index(Index i) noexcept { return i < 3 ? i : (i < 7 ? Index(-1) : i - 1); }
 
+  /// \brief `y = x ⊕ dx = [p + dp, q ⊗ Exp(dtheta), v + dv, w + dw]`.
   static void integrate(const State& x, const Tangent& dx, State& y) {
     y.template head<3>() = x.template head<3>() + dx.template head<3>();
     y.template segment<4>(3) = quat_multiply<Scalar>(quat(x), quat_exp<Scalar>(dx.template segment<3>(3)));
     y.template tail<6>() = x.template tail<6>() + dx.template tail<6>();
   }
 
+  /// \brief `dx = x1 ⊖ x0 = [p1 - p0, Log(q0* ⊗ q1), v1 - v0, w1 - w0]`.
   static void difference(const State& x0, const State& x1, Tangent& dx) {
     dx.template head<3>() = x1.template head<3>() - x0.template head<3>();
     const Q r = quat_multiply<Scalar>(quat_conjugate<Scalar>(quat(x0)), quat(x1));
@@ -117,6 +131,7 @@ struct RigidBodyManifold {
     dx.template tail<6>() = x1.template tail<6>() - x0.template tail<6>();
   }
 
+  /// \brief `j = d(x ⊕ dx)/d dx` (13 x 12) at the given `dx`.
   static void jacobian_integrate_dx(const State& x, const Tangent& dx, Mat<Scalar, 13, 12>& j) {
     j.setZero();
     j.template block<3, 3>(0, 0).setIdentity();
@@ -125,6 +140,7 @@ struct RigidBodyManifold {
     j.template block<6, 6>(7, 6).setIdentity();
   }
 
+  /// \brief `j0 = d(x1 ⊖ x0)/dx0`, `j1 = d(x1 ⊖ x0)/dx1` (12 x 13 each, ambient coordinates).
   static void jacobian_difference(const State& x0, const State& x1, Mat<Scalar, 12, 13>& j0,
                                   Mat<Scalar, 12, 13>& j1) {
     const Q q0c = quat_conjugate<Scalar>(quat(x0));
@@ -206,6 +222,7 @@ struct RigidBodyManifold {
     b.template bottomRows<6>() = fu.template bottomRows<6>();
   }
 
+  /// \brief `q <- q / |q|`; InvalidInput (x unchanged) for NaN/Inf in `x` or `|q| <= eps`.
   static Status normalize(State& x) {
     if (!all_finite(x)) return Status::InvalidInput;
     const Scalar n = x.template segment<4>(3).norm();

@@ -27,6 +27,7 @@
 
 namespace rtoc {
 
+/// \brief Quaternion `(w, x, y, z)` stored as a plain 4-vector.
 template <typename S> using Quat = Vec<S, 4>;
 
 /// \brief Hamilton product `a ⊗ b`.

@@ -2,9 +2,9 @@
 /// \file
 /// \brief rtoc version (kept equal to `project(rtoc VERSION ...)` by a test).
 
-#define RTOC_VERSION_MAJOR 0
-#define RTOC_VERSION_MINOR 1
-#define RTOC_VERSION_PATCH 0
+#define RTOC_VERSION_MAJOR 0  ///< major version
+#define RTOC_VERSION_MINOR 1  ///< minor version
+#define RTOC_VERSION_PATCH 0  ///< patch version
 
 namespace rtoc {
 /// \brief Version string "MAJOR.MINOR.PATCH".

@@ -122,9 +122,9 @@ struct BoxQpInfo {
 template <typename Scalar, int NU>
 class BoxQp {
  public:
-  using Vector = Vec<Scalar, NU>;
-  using Matrix = SqMat<Scalar, NU>;
-  using Mask = Eigen::Matrix<bool, NU, 1>;
+  using Vector = Vec<Scalar, NU>;              ///< n-vector (x, g, bounds)
+  using Matrix = SqMat<Scalar, NU>;            ///< n x n matrix (H)
+  using Mask = Eigen::Matrix<bool, NU, 1>;     ///< per-variable flag (true = free)
 
   /// \param[in] settings solver settings (copied; validated in solve())
   /// \param[in] n        number of variables (must equal NU when NU is fixed); allocates once
@@ -292,6 +292,7 @@ class BoxQp {
       triangular_solves(col);
     }
   }
+  /// \brief Rvalue overload of solve_free_in_place() so that blocks can be passed.
   template <typename Derived>
   void solve_free_in_place(Eigen::MatrixBase<Derived>&& b) const {
     solve_free_in_place(b);

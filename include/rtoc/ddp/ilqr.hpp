@@ -146,26 +146,26 @@ struct IlqrInfo {
 template <typename Problem, int N = Dynamic>
 class IlqrSolver {
  public:
-  using Integrator = typename Problem::Integrator;
-  using Cost = typename Problem::Cost;
-  using Scalar = typename Integrator::Scalar;
-  using Manifold = typename Integrator::Manifold;
-  static constexpr int NX = Integrator::NX;
-  static constexpr int NU = Integrator::NU;
-  static constexpr int NDX = Integrator::NDX;
-  using State = Vec<Scalar, NX>;
-  using Input = Vec<Scalar, NU>;
-  using Tangent = Vec<Scalar, NDX>;
-  using TangentMat = SqMat<Scalar, NDX>;
-  using TangentInputMat = Mat<Scalar, NDX, NU>;
-  using GainMat = Mat<Scalar, NU, NDX>;
-  using InputMat = SqMat<Scalar, NU>;
-  using StateTrajectory = std::vector<State>;
-  using InputTrajectory = std::vector<Input>;
-  using GainTrajectory = std::vector<GainMat>;
-  using Settings = IlqrSettings<Scalar>;
-  using Info = IlqrInfo<Scalar>;
-  using Log = IlqrIterationLog<Scalar>;
+  using Integrator = typename Problem::Integrator;    ///< discrete dynamics of the problem
+  using Cost = typename Problem::Cost;                ///< cost of the problem
+  using Scalar = typename Integrator::Scalar;         ///< float or double
+  using Manifold = typename Integrator::Manifold;     ///< state manifold (core/manifold.hpp)
+  static constexpr int NX = Integrator::NX;           ///< state size (ambient), or Dynamic
+  static constexpr int NU = Integrator::NU;           ///< input size, or Dynamic
+  static constexpr int NDX = Integrator::NDX;         ///< tangent size, or Dynamic
+  using State = Vec<Scalar, NX>;                      ///< nx
+  using Input = Vec<Scalar, NU>;                      ///< nu
+  using Tangent = Vec<Scalar, NDX>;                   ///< ndx
+  using TangentMat = SqMat<Scalar, NDX>;              ///< ndx x ndx
+  using TangentInputMat = Mat<Scalar, NDX, NU>;       ///< ndx x nu
+  using GainMat = Mat<Scalar, NU, NDX>;               ///< nu x ndx (feedback gain)
+  using InputMat = SqMat<Scalar, NU>;                 ///< nu x nu
+  using StateTrajectory = std::vector<State>;         ///< N+1 states
+  using InputTrajectory = std::vector<Input>;         ///< N inputs
+  using GainTrajectory = std::vector<GainMat>;        ///< N feedback gains
+  using Settings = IlqrSettings<Scalar>;              ///< solver settings
+  using Info = IlqrInfo<Scalar>;                      ///< result summary of a solve
+  using Log = IlqrIterationLog<Scalar>;               ///< one line of the iteration log
   /// Per-iteration callback: called after every line search with the log line and
   /// the user pointer given to set_callback(). Must not throw.
   using Callback = void (*)(const Log&, void* user);
@@ -287,6 +287,7 @@ class IlqrSolver {
   const Info& info() const noexcept { return info_; }
   /// \brief Problem (mutable: references, weights, bounds, model parameters; re-validated).
   Problem& problem() noexcept { return problem_; }
+  /// \brief Problem (read-only).
   const Problem& problem() const noexcept { return problem_; }
   /// \brief Settings (mutable between solves; re-validated).
   Settings& settings() noexcept { return settings_; }

@@ -23,14 +23,14 @@
 namespace rtoc {
 
 /// \brief Discrete-time optimal-control problem for DDP (see file comment).
-/// \tparam Integrator `rtoc::Rk4<Model>` or `rtoc::Euler<Model>` (anything with their interface)
-/// \tparam Cost       a cost satisfying the concept in ddp/quadratic_cost.hpp
+/// \tparam Integrator_ `rtoc::Rk4<Model>` or `rtoc::Euler<Model>` (anything with their interface)
+/// \tparam Cost_       a cost satisfying the concept in ddp/quadratic_cost.hpp
 template <typename Integrator_, typename Cost_>
 struct DdpProblem {
-  using Integrator = Integrator_;
-  using Cost = Cost_;
-  using Scalar = typename Integrator::Scalar;
-  using Input = typename Integrator::Input;
+  using Integrator = Integrator_;               ///< discrete dynamics type
+  using Cost = Cost_;                           ///< cost type
+  using Scalar = typename Integrator::Scalar;   ///< float or double
+  using Input = typename Integrator::Input;     ///< input vector (nu)
 
   Integrator integrator;  ///< discrete dynamics x+ = F(x, u), with the model and dt
   Cost cost;              ///< running and terminal cost

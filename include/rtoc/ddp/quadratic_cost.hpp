@@ -36,18 +36,18 @@
 namespace rtoc {
 
 /// \brief Quadratic tracking cost (see file comment).
-/// \tparam Scalar float or double
-/// \tparam NX     ambient state size, fixed or Dynamic
-/// \tparam NU     input size, fixed or Dynamic
+/// \tparam Scalar_ float or double
+/// \tparam NX      ambient state size, fixed or Dynamic
+/// \tparam NU      input size, fixed or Dynamic
 template <typename Scalar_, int NX, int NU>
 class QuadraticTrackingCost {
  public:
-  using Scalar = Scalar_;
-  using State = Vec<Scalar, NX>;
-  using Input = Vec<Scalar, NU>;
-  using StateMat = SqMat<Scalar, NX>;
-  using InputMat = SqMat<Scalar, NU>;
-  using CrossMat = Mat<Scalar, NU, NX>;
+  using Scalar = Scalar_;                 ///< float or double
+  using State = Vec<Scalar, NX>;          ///< nx
+  using Input = Vec<Scalar, NU>;          ///< nu
+  using StateMat = SqMat<Scalar, NX>;     ///< nx x nx
+  using InputMat = SqMat<Scalar, NU>;     ///< nu x nu
+  using CrossMat = Mat<Scalar, NU, NX>;   ///< nu x nx
 
   /// \brief Constant references.
   /// \param[in] q    running state weight Q (nx x nx), symmetric positive semi-definite
@@ -85,12 +85,17 @@ class QuadraticTrackingCost {
   const State& state_reference(Index k) const { return xref_[index(k, xref_.size())]; }
   /// \brief Input reference at stage k (0..N-1).
   const Input& input_reference(Index k) const { return uref_[index(k, uref_.size())]; }
-  /// \brief Weights (mutable; re-validated by every solve).
+  /// \brief Running state weight Q (mutable; re-validated by every solve).
   StateMat& q() noexcept { return q_; }
+  /// \brief Input weight R (mutable; re-validated by every solve).
   InputMat& r() noexcept { return r_; }
+  /// \brief Terminal weight Qf (mutable; re-validated by every solve).
   StateMat& qf() noexcept { return qf_; }
+  /// \brief Running state weight Q.
   const StateMat& q() const noexcept { return q_; }
+  /// \brief Input weight R.
   const InputMat& r() const noexcept { return r_; }
+  /// \brief Terminal weight Qf.
   const StateMat& qf() const noexcept { return qf_; }
 
   /// \brief Success, or InvalidInput when a weight is non-finite, asymmetric or has

@@ -116,7 +116,7 @@ constexpr const char* to_string(DareMethod m) noexcept {
 /// \tparam Scalar float or double
 template <typename Scalar>
 struct DareSettings {
-  static constexpr Scalar kEps = std::numeric_limits<Scalar>::epsilon();
+  static constexpr Scalar kEps = std::numeric_limits<Scalar>::epsilon();  ///< machine epsilon of Scalar
 
   /// Algorithm (default: Doubling with Schur fallback).
   DareMethod method = DareMethod::Automatic;
@@ -197,12 +197,12 @@ struct DareResult {
 template <typename Scalar, int NX, int NU>
 class DareSolver {
  public:
-  static constexpr int NXU = size_add(NX, NU);
-  using StateMat = SqMat<Scalar, NX>;
-  using InputMat = Mat<Scalar, NX, NU>;
-  using InputWeight = SqMat<Scalar, NU>;
-  using Gain = Mat<Scalar, NU, NX>;
-  using Result = DareResult<Scalar, NX, NU>;
+  static constexpr int NXU = size_add(NX, NU);  ///< nx + nu (or Dynamic)
+  using StateMat = SqMat<Scalar, NX>;           ///< nx x nx (A, Q, P)
+  using InputMat = Mat<Scalar, NX, NU>;         ///< nx x nu (B, S)
+  using InputWeight = SqMat<Scalar, NU>;        ///< nu x nu (R)
+  using Gain = Mat<Scalar, NU, NX>;             ///< nu x nx (K)
+  using Result = DareResult<Scalar, NX, NU>;    ///< result type of solve()
 
   /// \param[in] settings solver settings (checked in every solve())
   /// \param[in] nx       state size (must equal NX when fixed), > 0
@@ -241,8 +241,9 @@ class DareSolver {
   }
 
   /// \brief Solve the DARE with cross term S (cost `x'Qx + 2x'Su + u'Ru`).
+  /// \param[in] a, b, q, r as in the overload without S
   /// \param[in] s cross weight S (nx x nu); `[Q S; S' R]` must be symmetric PSD
-  /// (other parameters and the return value as in the overload without S)
+  /// \return as in the overload without S
   const Result& solve(const StateMat& a, const InputMat& b, const StateMat& q, const InputWeight& r,
                       const InputMat& s) {
     assert(a.rows() == n_ && a.cols() == n_ && b.rows() == n_ && b.cols() == m_ && q.rows() == n_ &&

@@ -42,6 +42,10 @@ Status lqr_gain(const SqMat<Scalar, NX>& a, const Mat<Scalar, NX, NU>& b, const 
 }
 
 /// \brief Gain of a given value matrix: `K = (R + B'PB)^-1 (B'PA + S')`.
+/// \param[in]  a A (nx x nx)
+/// \param[in]  b B (nx x nu)
+/// \param[in]  r R (nu x nu)
+/// \param[in]  s S (nx x nu); zero for a cost without cross term
 /// \param[in]  p P (nx x nx), symmetric
 /// \param[out] k K (nu x nx), written only on Success
 /// \return Success, InvalidInput (non-finite data) or NotPositiveDefinite (R + B'PB)

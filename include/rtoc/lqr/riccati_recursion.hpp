@@ -70,11 +70,11 @@ struct LqrStage {
 template <typename Scalar, int NX, int NU, int N = Dynamic>
 class FiniteHorizonLqr {
  public:
-  using StateMat = SqMat<Scalar, NX>;
-  using StateVec = Vec<Scalar, NX>;
-  using InputVec = Vec<Scalar, NU>;
-  using Gain = Mat<Scalar, NU, NX>;
-  using Stage = LqrStage<Scalar, NX, NU>;
+  using StateMat = SqMat<Scalar, NX>;       ///< nx x nx
+  using StateVec = Vec<Scalar, NX>;         ///< nx
+  using InputVec = Vec<Scalar, NU>;         ///< nu
+  using Gain = Mat<Scalar, NU, NX>;         ///< nu x nx
+  using Stage = LqrStage<Scalar, NX, NU>;   ///< data of one stage
 
   /// \param[in] horizon number of stages N (= N when fixed), >= 1
   /// \param[in] nx, nu  state and input sizes (= NX, NU when fixed), > 0

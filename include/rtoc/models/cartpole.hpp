@@ -23,22 +23,22 @@ namespace rtoc::models {
 /// \tparam S float or double
 template <typename S = double>
 struct CartPole {
-  using Scalar = S;
-  static constexpr int nx = 4;
-  static constexpr int nu = 1;
-  using State = Vec<S, 4>;
-  using Input = Vec<S, 1>;
-  using StateJacobian = Mat<S, 4, 4>;
-  using InputJacobian = Mat<S, 4, 1>;
-  using Manifold = EuclideanManifold<S, 4>;
+  using Scalar = S;                            ///< float or double
+  static constexpr int nx = 4;                 ///< state size
+  static constexpr int nu = 1;                 ///< input size
+  using State = Vec<S, 4>;                     ///< `[p, theta, pdot, thetadot]` [m, rad, m/s, rad/s]
+  using Input = Vec<S, 1>;                     ///< cart force [N]
+  using StateJacobian = Mat<S, 4, 4>;          ///< df/dx
+  using InputJacobian = Mat<S, 4, 1>;          ///< df/du
+  using Manifold = EuclideanManifold<S, 4>;    ///< R^4
 
   S cart_mass = S(1.0);    ///< m_c [kg], > 0
   S pole_mass = S(0.1);    ///< m_p [kg], > 0
   S pole_length = S(0.5);  ///< l [m], hinge to point mass, > 0
   S gravity = S(9.81);     ///< g [m/s^2]
 
-  constexpr Index state_dim() const noexcept { return nx; }
-  constexpr Index input_dim() const noexcept { return nu; }
+  constexpr Index state_dim() const noexcept { return nx; }  ///< 4
+  constexpr Index input_dim() const noexcept { return nu; }  ///< 1
 
   /// \brief True when all parameters are finite and masses/length positive.
   bool valid() const noexcept {

@@ -31,15 +31,15 @@ namespace rtoc::models {
 /// \tparam S float or double
 template <typename S = double>
 struct Quadrotor {
-  using Scalar = S;
-  static constexpr int nx = 13;
-  static constexpr int nu = 4;
-  using State = Vec<S, 13>;
-  using Input = Vec<S, 4>;
-  using StateJacobian = Mat<S, 13, 13>;
-  using InputJacobian = Mat<S, 13, 4>;
-  using Manifold = RigidBodyManifold<S>;
-  using V3 = Vec<S, 3>;
+  using Scalar = S;                            ///< float or double
+  static constexpr int nx = 13;                ///< ambient state size
+  static constexpr int nu = 4;                 ///< input size (rotor thrusts)
+  using State = Vec<S, 13>;                    ///< `[p(3), q(4), v(3), w(3)]` (see file comment)
+  using Input = Vec<S, 4>;                     ///< rotor thrusts T1..T4 [N]
+  using StateJacobian = Mat<S, 13, 13>;        ///< df/dx (ambient)
+  using InputJacobian = Mat<S, 13, 4>;         ///< df/du (ambient)
+  using Manifold = RigidBodyManifold<S>;       ///< tangent size 12
+  using V3 = Vec<S, 3>;                        ///< 3-vector
 
   S mass = S(1.5);                                  ///< m [kg], > 0
   S gravity = S(9.81);                              ///< g [m/s^2]
@@ -47,8 +47,8 @@ struct Quadrotor {
   S arm_length = S(0.175);                          ///< L [m], rotor to centre
   S yaw_coefficient = S(0.01);                      ///< c = k_m / k_f [m]
 
-  constexpr Index state_dim() const noexcept { return nx; }
-  constexpr Index input_dim() const noexcept { return nu; }
+  constexpr Index state_dim() const noexcept { return nx; }  ///< 13
+  constexpr Index input_dim() const noexcept { return nu; }  ///< 4
 
   /// \brief True when all parameters are finite and mass, inertia, arm positive.
   bool valid() const noexcept {

@@ -99,21 +99,21 @@ class LsReferences {
 }  // namespace detail
 
 /// \brief `l_k = ||Vx x + Vu u - yref_k||^2_{W_k}`, `l_N = ||Vx_N x - yref_N||^2_{W_N}`.
-/// \tparam Scalar float or double; \tparam NX, NU model sizes; \tparam NY, NYN output sizes
+/// \tparam Scalar_ float or double; \tparam NX, NU model sizes; \tparam NY, NYN output sizes
 /// (each fixed or Dynamic)
 template <typename Scalar_, int NX, int NU, int NY, int NYN = NX>
 class LinearLeastSquaresCost {
  public:
-  using Scalar = Scalar_;
-  using State = Vec<Scalar, NX>;
-  using Input = Vec<Scalar, NU>;
-  using StateMat = SqMat<Scalar, NX>;
-  using InputMat = SqMat<Scalar, NU>;
-  using CrossMat = Mat<Scalar, NU, NX>;
-  using Output = Vec<Scalar, NY>;
-  using TerminalOutput = Vec<Scalar, NYN>;
-  using Weight = SqMat<Scalar, NY>;
-  using TerminalWeight = SqMat<Scalar, NYN>;
+  using Scalar = Scalar_;                       ///< float or double
+  using State = Vec<Scalar, NX>;                ///< nx
+  using Input = Vec<Scalar, NU>;                ///< nu
+  using StateMat = SqMat<Scalar, NX>;           ///< nx x nx
+  using InputMat = SqMat<Scalar, NU>;           ///< nu x nu
+  using CrossMat = Mat<Scalar, NU, NX>;         ///< nu x nx
+  using Output = Vec<Scalar, NY>;               ///< stage output / reference (ny)
+  using TerminalOutput = Vec<Scalar, NYN>;      ///< terminal output / reference (nyn)
+  using Weight = SqMat<Scalar, NY>;             ///< stage weight W_k (ny x ny)
+  using TerminalWeight = SqMat<Scalar, NYN>;    ///< terminal weight W_N (nyn x nyn)
 
   /// \param[in] vx (ny x nx), \param[in] vu (ny x nu), \param[in] w (ny x ny, symmetric PSD),
   /// \param[in] vxn (nyn x nx), \param[in] wn (nyn x nyn). References start at zero. Allocates.
@@ -147,12 +147,16 @@ class LinearLeastSquaresCost {
     ref_.set_weight(k, w);
     update_hessians(k);
   }
+  /// \brief Terminal output reference yref_N.
   void set_terminal_reference(const TerminalOutput& y) { ref_.set_terminal_reference(y); }
+  /// \brief Terminal weight W_N; recomputes the terminal Hessian.
   void set_terminal_weight(const TerminalWeight& w) {
     ref_.set_terminal_weight(w);
     update_terminal_hessian();
   }
+  /// \brief Output reference of stage k (the shared one while constant).
   const Output& reference(Index k) const { return ref_.reference(k); }
+  /// \brief Terminal output reference yref_N.
   const TerminalOutput& terminal_reference() const noexcept { return ref_.terminal_reference(); }
 
   /// \brief Success, or InvalidInput (see LsReferences::validate). Allocation-free.
@@ -161,6 +165,7 @@ class LinearLeastSquaresCost {
     return ref_.validate(horizon);
   }
 
+  /// \brief Running cost l_k(x, u).
   Scalar stage(Index k, const State& x, const Input& u) const {
     residual(k, x, u);
     wr_.noalias() = ref_.weight(k) * r_;
@@ -179,12 +184,14 @@ class LinearLeastSquaresCost {
     lux = hux_[h];
     return Scalar(0.5) * r_.dot(wr_);
   }
+  /// \brief Terminal cost l_N(x).
   Scalar terminal(const State& x) const {
     rn_.noalias() = vxn_ * x;
     rn_ -= ref_.terminal_reference();
     wrn_.noalias() = ref_.terminal_weight() * rn_;
     return rn_.dot(wrn_);
   }
+  /// \brief Terminal cost and derivatives (lx: nx, lxx: nx x nx, exact). Returns l_N(x).
   Scalar terminal_derivatives(const State& x, State& lx, StateMat& lxx) const {
     rn_.noalias() = vxn_ * x;
     rn_ -= ref_.terminal_reference();
@@ -235,23 +242,29 @@ class LinearLeastSquaresCost {
 
 /// \brief `l_k = ||y(x, u) - yref_k||^2_{W_k}` with a user output map (see file comment),
 /// Gauss–Newton Hessians `2 J'WJ`.
+/// \tparam OutputMap the user output map (interface in the file comment)
 template <typename OutputMap>
 class NonlinearLeastSquaresCost {
  public:
-  using Scalar = typename OutputMap::Scalar;
+  using Scalar = typename OutputMap::Scalar;    ///< float or double
+  ///@{
+  /// Sizes from the output map: state, input, stage output and terminal output.
   static constexpr int NX = OutputMap::nx, NU = OutputMap::nu, NY = OutputMap::ny, NYN = OutputMap::nyn;
-  using State = Vec<Scalar, NX>;
-  using Input = Vec<Scalar, NU>;
-  using StateMat = SqMat<Scalar, NX>;
-  using InputMat = SqMat<Scalar, NU>;
-  using CrossMat = Mat<Scalar, NU, NX>;
-  using Output = Vec<Scalar, NY>;
-  using TerminalOutput = Vec<Scalar, NYN>;
-  using Weight = SqMat<Scalar, NY>;
-  using TerminalWeight = SqMat<Scalar, NYN>;
+  ///@}
+  using State = Vec<Scalar, NX>;                ///< nx
+  using Input = Vec<Scalar, NU>;                ///< nu
+  using StateMat = SqMat<Scalar, NX>;           ///< nx x nx
+  using InputMat = SqMat<Scalar, NU>;           ///< nu x nu
+  using CrossMat = Mat<Scalar, NU, NX>;         ///< nu x nx
+  using Output = Vec<Scalar, NY>;               ///< stage output / reference (ny)
+  using TerminalOutput = Vec<Scalar, NYN>;      ///< terminal output / reference (nyn)
+  using Weight = SqMat<Scalar, NY>;             ///< stage weight W_k (ny x ny)
+  using TerminalWeight = SqMat<Scalar, NYN>;    ///< terminal weight W_N (nyn x nyn)
 
   /// \param[in] map output map (copied), \param[in] w stage weight (ny x ny),
-  /// \param[in] wn terminal weight (nyn x nyn); the run-time sizes come from the weights.
+  /// \param[in] wn terminal weight (nyn x nyn); the output sizes come from the weights.
+  /// \param[in] nx, nu state and input sizes of the Jacobian workspaces (default NX, NU:
+  ///            pass them when those are Dynamic). References start at zero. Allocates.
   NonlinearLeastSquaresCost(const OutputMap& map, const Weight& w, const TerminalWeight& wn, Index nx = NX,
                             Index nu = NU)
       : map_(map), ref_(w, wn), y_(w.rows()), wr_(w.rows()), yn_(wn.rows()), wrn_(wn.rows()),
@@ -269,23 +282,37 @@ class NonlinearLeastSquaresCost {
     wjxn_.setZero();
   }
 
+  /// \brief Per-stage references and weights over horizon N (initialised with the current
+  /// constant ones). Allocates.
   void make_time_varying(Index horizon) { ref_.make_time_varying(horizon); }
+  /// \brief Output reference of stage k (all stages while constant).
   void set_reference(Index k, const Output& y) { ref_.set_reference(k, y); }
+  /// \brief Weight of stage k (all stages while constant).
   void set_weight(Index k, const Weight& w) { ref_.set_weight(k, w); }
+  /// \brief Terminal output reference yref_N.
   void set_terminal_reference(const TerminalOutput& y) { ref_.set_terminal_reference(y); }
+  /// \brief Terminal weight W_N.
   void set_terminal_weight(const TerminalWeight& w) { ref_.set_terminal_weight(w); }
+  /// \brief Output reference of stage k (the shared one while constant).
   const Output& reference(Index k) const { return ref_.reference(k); }
+  /// \brief The output map.
   const OutputMap& output_map() const noexcept { return map_; }
+  /// \brief The output map (mutable, e.g. to change its parameters between solves).
   OutputMap& output_map() noexcept { return map_; }
 
+  /// \brief Success, or InvalidInput for non-finite references, weights that are not
+  /// symmetric PSD, or per-stage data whose length differs from the horizon. Allocation-free.
   Status validate(Index horizon) const { return ref_.validate(horizon); }
 
+  /// \brief Running cost l_k(x, u) (evaluates the output map with its Jacobians).
   Scalar stage(Index k, const State& x, const Input& u) const {
     map_.stage(x, u, y_, jx_, ju_);
     y_ -= ref_.reference(k);
     wr_.noalias() = ref_.weight(k) * y_;
     return y_.dot(wr_);
   }
+  /// \brief Cost, gradient and Gauss–Newton Hessian blocks (lx: nx, lu: nu, lxx: nx x nx,
+  /// luu: nu x nu, lux: nu x nx). Returns l_k(x, u).
   Scalar stage_derivatives(Index k, const State& x, const Input& u, State& lx, Input& lu, StateMat& lxx,
                            InputMat& luu, CrossMat& lux) const {
     map_.stage(x, u, y_, jx_, ju_);
@@ -301,12 +328,14 @@ class NonlinearLeastSquaresCost {
     lux.noalias() = ju_.transpose() * wjx_;
     return Scalar(0.5) * y_.dot(wr_);
   }
+  /// \brief Terminal cost l_N(x).
   Scalar terminal(const State& x) const {
     map_.terminal(x, yn_, jxn_);
     yn_ -= ref_.terminal_reference();
     wrn_.noalias() = ref_.terminal_weight() * yn_;
     return yn_.dot(wrn_);
   }
+  /// \brief Terminal cost, gradient (nx) and Gauss–Newton Hessian (nx x nx). Returns l_N(x).
   Scalar terminal_derivatives(const State& x, State& lx, StateMat& lxx) const {
     map_.terminal(x, yn_, jxn_);
     yn_ -= ref_.terminal_reference();

@@ -47,8 +47,9 @@ namespace rtoc {
 /// \brief The empty path constraint (nh = 0).
 template <typename Scalar, int NX, int NU>
 struct NoPathConstraint {
-  static constexpr int nh = 0;
-  Index size() const noexcept { return 0; }
+  static constexpr int nh = 0;                      ///< no rows
+  Index size() const noexcept { return 0; }         ///< 0
+  /// \brief Does nothing (all outputs are empty).
   void eval(const Vec<Scalar, NX>&, const Vec<Scalar, NU>&, Vec<Scalar, 0>&, Mat<Scalar, 0, NX>&,
             Mat<Scalar, 0, NU>&) const noexcept {}
 };
@@ -61,19 +62,19 @@ struct NoPathConstraint {
 template <typename Integrator_, typename Cost_, int NG_ = 0,
           typename Path_ = NoPathConstraint<typename Integrator_::Scalar, Integrator_::NX, Integrator_::NU>>
 struct NmpcOcp {
-  using Integrator = Integrator_;
-  using Cost = Cost_;
-  using Path = Path_;
-  using Scalar = typename Integrator::Scalar;
-  using Manifold = typename Integrator::Manifold;
-  static constexpr int NX = Integrator::NX;
-  static constexpr int NU = Integrator::NU;
-  static constexpr int NG = NG_;
-  static constexpr int NH = Path::nh;
-  using State = typename Integrator::State;
-  using Input = typename Integrator::Input;
-  using RowVec = Vec<Scalar, NG>;
-  using PathVec = Vec<Scalar, NH>;
+  using Integrator = Integrator_;                   ///< discrete dynamics type
+  using Cost = Cost_;                               ///< cost type
+  using Path = Path_;                               ///< path-constraint type
+  using Scalar = typename Integrator::Scalar;       ///< float or double
+  using Manifold = typename Integrator::Manifold;   ///< state manifold
+  static constexpr int NX = Integrator::NX;         ///< ambient state size (or Dynamic)
+  static constexpr int NU = Integrator::NU;         ///< input size (or Dynamic)
+  static constexpr int NG = NG_;                    ///< linear rows per stage (or Dynamic)
+  static constexpr int NH = Path::nh;               ///< path-constraint rows (or Dynamic)
+  using State = typename Integrator::State;         ///< nx
+  using Input = typename Integrator::Input;         ///< nu
+  using RowVec = Vec<Scalar, NG>;                   ///< one value per linear row (ng)
+  using PathVec = Vec<Scalar, NH>;                  ///< one value per path row (nh)
 
   Integrator integrator;  ///< discrete dynamics (owns the model and dt)
   Cost cost;              ///< running and terminal cost

@@ -20,8 +20,11 @@
 
 namespace rtoc::reference {
 
+/// \brief Cost of the cart-pole problem: outputs y = [x (4); u (1)], terminal y_N = x.
 template <typename S>
 using CartPoleCost = LinearLeastSquaresCost<S, 4, 1, 5, 4>;
+/// \brief Type of the cart-pole problem (Rk4 of `models::CartPole`), optionally with
+/// NG linear rows and a path constraint.
 template <typename S, int NG = 0, typename Path = NoPathConstraint<S, 4, 1>>
 using CartPoleOcp = NmpcOcp<Rk4<models::CartPole<S>>, CartPoleCost<S>, NG, Path>;
 
@@ -45,8 +48,10 @@ CartPoleOcp<S, NG, Path> cartpole_ocp(const Vec<S, 4>& xref, S u_max, S dt = S(0
   return ocp;
 }
 
+/// \brief Cost of the quadrotor problem: outputs y = [x (13); u (4)], terminal y_N = x.
 template <typename S>
 using QuadrotorCost = LinearLeastSquaresCost<S, 13, 4, 17, 13>;
+/// \brief Type of the quadrotor problem (Rk4 of `models::Quadrotor`).
 template <typename S>
 using QuadrotorOcp = NmpcOcp<Rk4<models::Quadrotor<S>>, QuadrotorCost<S>>;
 

@@ -82,6 +82,8 @@ struct RtiNmpcSettings {
   bool convexify = false;
   Scalar hessian_floor = Scalar(1e-8);      ///< relative eigenvalue floor of `convexify`, >= 0
 
+  /// \brief Success when every field is in its documented range and `qp.validate()`
+  /// succeeds, else InvalidInput.
   Status validate() const {
     const bool ok = max_sqp_iterations >= 1 && tol_step > 0 && tol_feasibility > 0 && armijo > 0 &&
                     armijo < 1 && backtrack > 0 && backtrack < 1 && min_step_length > 0 &&
@@ -124,22 +126,22 @@ struct RtiNmpcInfo {
 template <typename Ocp, int N = Dynamic>
 class RtiNmpc {
  public:
-  using Scalar = typename Ocp::Scalar;
-  using Integrator = typename Ocp::Integrator;
-  using Manifold = typename Ocp::Manifold;
-  static constexpr int NX = Ocp::NX;
-  static constexpr int NU = Ocp::NU;
-  static constexpr int NDX = Manifold::ndx;
-  static constexpr int NG = Ocp::NG;
-  static constexpr int NH = Ocp::NH;
-  static constexpr int NGQ = size_add(NG, NH);
-  using State = typename Ocp::State;
-  using Input = typename Ocp::Input;
-  using Tangent = Vec<Scalar, NDX>;
-  using Qp = OcpQp<Scalar, NDX, NU, NGQ, N>;
-  using QpSolver = RiccatiIpm<Scalar, NDX, NU, NGQ, N>;
-  using Settings = RtiNmpcSettings<Scalar>;
-  using Info = RtiNmpcInfo<Scalar>;
+  using Scalar = typename Ocp::Scalar;               ///< float or double
+  using Integrator = typename Ocp::Integrator;       ///< discrete dynamics of the problem
+  using Manifold = typename Ocp::Manifold;           ///< state manifold
+  static constexpr int NX = Ocp::NX;                 ///< ambient state size (or Dynamic)
+  static constexpr int NU = Ocp::NU;                 ///< input size (or Dynamic)
+  static constexpr int NDX = Manifold::ndx;          ///< tangent size: the QP's state size
+  static constexpr int NG = Ocp::NG;                 ///< linear rows per stage (or Dynamic)
+  static constexpr int NH = Ocp::NH;                 ///< path-constraint rows (or Dynamic)
+  static constexpr int NGQ = size_add(NG, NH);       ///< general rows of the QP: NG + NH
+  using State = typename Ocp::State;                 ///< nx
+  using Input = typename Ocp::Input;                 ///< nu
+  using Tangent = Vec<Scalar, NDX>;                  ///< ndx
+  using Qp = OcpQp<Scalar, NDX, NU, NGQ, N>;         ///< the QP built by prepare()
+  using QpSolver = RiccatiIpm<Scalar, NDX, NU, NGQ, N>;  ///< its interior-point solver
+  using Settings = RtiNmpcSettings<Scalar>;          ///< solver settings
+  using Info = RtiNmpcInfo<Scalar>;                  ///< result summary of a call
 
   /// \param[in] ocp      problem (copied; mutable through ocp())
   /// \param[in] settings solver settings
@@ -182,6 +184,7 @@ class RtiNmpc {
 
   /// \brief The problem (mutable: references, weights, bounds; re-validated by prepare()).
   Ocp& ocp() noexcept { return ocp_; }
+  /// \brief The problem (read-only).
   const Ocp& ocp() const noexcept { return ocp_; }
   /// \brief Settings (mutable; validated by every call). The QP settings are copied to the
   /// QP solver by each prepare().
@@ -368,6 +371,7 @@ class RtiNmpc {
   /// \brief True between a successful prepare() and the next feedback()/shift().
   bool prepared() const noexcept { return prepared_; }
 
+  /// \brief Horizon N.
   Index horizon() const noexcept { return n_; }
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW

@@ -114,14 +114,14 @@ class DenseQp {
   static_assert(NC == Dynamic || NC >= 0, "DenseQp: NC must be >= 0 or Dynamic");
 
  public:
-  using Settings = DenseQpSettings<Scalar>;
-  using Info = DenseQpInfo<Scalar>;
+  using Settings = DenseQpSettings<Scalar>;  ///< solver settings
+  using Info = DenseQpInfo<Scalar>;          ///< result summary of a solve
   using Hessian = SqMat<Scalar, NV>;         ///< nv x nv
   using VarVec = Vec<Scalar, NV>;            ///< nv
   using ConVec = Vec<Scalar, NC>;            ///< nc
   using ConMat = Mat<Scalar, NC, NV>;        ///< nc x nv
-  using IndexVec = Eigen::Matrix<int, NV, 1>;
-  using FlagVec = Eigen::Matrix<int, size_add(NC, NV), 1>;
+  using IndexVec = Eigen::Matrix<int, NV, 1>;  ///< nv integers (active-set workspace)
+  using FlagVec = Eigen::Matrix<int, size_add(NC, NV), 1>;  ///< nc + nv integers, one per row and box entry
 
   /// \brief Allocate all workspace.
   /// \param[in] settings solver settings (checked in every solve)
@@ -398,9 +398,10 @@ class DenseQp {
   Index warm_start_size() const noexcept { return warm_q_; }
   /// \brief Settings (changes are checked by the next solve).
   Settings& settings() noexcept { return settings_; }
+  /// \brief Settings (read-only).
   const Settings& settings() const noexcept { return settings_; }
-  Index num_variables() const noexcept { return n_; }
-  Index num_constraints() const noexcept { return m_; }
+  Index num_variables() const noexcept { return n_; }    ///< nv
+  Index num_constraints() const noexcept { return m_; }  ///< nc (general rows)
 
  private:
   template <typename V>
@@ -610,7 +611,13 @@ class DenseQp {
 };
 
 /// \brief One-off solve of the dense QP (allocates a solver; see `DenseQp`).
+/// \param[in]  h        Hessian (nv x nv), symmetric positive definite
+/// \param[in]  g        linear cost (nv)
+/// \param[in]  c        constraint matrix (nc x nv)
+/// \param[in]  lb, ub   row bounds (nc), +-inf allowed
+/// \param[in]  zlb, zub variable bounds (nv), +-inf allowed
 /// \param[out] z solution (nv), written only on Success
+/// \param[in]  settings solver settings
 /// \return the solve's status
 template <typename Scalar, int NV, int NC>
 Status solve_dense_qp(const SqMat<Scalar, NV>& h, const Vec<Scalar, NV>& g,

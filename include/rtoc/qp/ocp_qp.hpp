@@ -54,7 +54,7 @@ constexpr int ocp_rows(int nx, int nu, int ng) noexcept { return size_add(size_a
 /// \tparam NX state size, \tparam NU input size, \tparam NG general rows per stage (each fixed or Dynamic)
 template <typename Scalar, int NX, int NU, int NG>
 struct OcpQpStage {
-  static constexpr int NC = ocp_rows(NX, NU, NG);
+  static constexpr int NC = ocp_rows(NX, NU, NG);  ///< constraint rows `[x; u; g]`: nx + nu + ng
   Mat<Scalar, NX, NX> A;   ///< dynamics state matrix (nx x nx)
   Mat<Scalar, NX, NU> B;   ///< dynamics input matrix (nx x nu)
   Vec<Scalar, NX> b;       ///< dynamics offset (nx)
@@ -120,8 +120,8 @@ struct OcpQp {
   static_assert(is_valid_size(NX) && is_valid_size(NU) && is_valid_size(NG) && is_valid_size(N),
                 "OcpQp: sizes must be non-negative or Dynamic");
   static_assert(N != 0, "OcpQp: the horizon must have at least one step");
-  using Stage = OcpQpStage<Scalar, NX, NU, NG>;
-  using StateVec = Vec<Scalar, NX>;
+  using Stage = OcpQpStage<Scalar, NX, NU, NG>;  ///< data of one stage
+  using StateVec = Vec<Scalar, NX>;              ///< nx
 
   StageArray<Stage, N> stage;  ///< stages k = 0..N (N+1 entries); stage[N] is terminal
   StateVec x0;                 ///< initial state (nx), used when `x0_fixed`

@@ -29,10 +29,10 @@ namespace rtoc {
 template <typename Scalar, int NX, int NU, int NG, int N>
 class DenseKktBackend {
  public:
-  using Qp = OcpQp<Scalar, NX, NU, NG, N>;
-  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;
-  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
-  using VecX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;
+  using Qp = OcpQp<Scalar, NX, NU, NG, N>;                               ///< the QP type
+  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;                   ///< per-stage IPM workspace
+  using MatX = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;    ///< dynamic matrix (KKT)
+  using VecX = Eigen::Matrix<Scalar, Eigen::Dynamic, 1>;                 ///< dynamic vector (right-hand side)
 
   /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates the (N(2nx+nu)+nx)^2 KKT once.
   DenseKktBackend(Index horizon, Index nx, Index nu, Index ng)

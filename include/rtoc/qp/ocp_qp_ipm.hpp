@@ -177,15 +177,15 @@ struct OcpIpmWork {
 template <typename Scalar, int NX, int NU, int NG, int N, class Backend>
 class OcpQpIpm {
  public:
-  using Qp = OcpQp<Scalar, NX, NU, NG, N>;
-  using Settings = OcpQpIpmSettings<Scalar>;
-  using Info = OcpQpIpmInfo<Scalar>;
-  using Iterate = detail::OcpIpmIterate<Scalar, NX, NU, NG>;
-  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;
-  static constexpr int NC = ocp_rows(NX, NU, NG);
-  using StateVec = Vec<Scalar, NX>;
-  using InputVec = Vec<Scalar, NU>;
-  using RowVec = Vec<Scalar, NC>;
+  using Qp = OcpQp<Scalar, NX, NU, NG, N>;                      ///< the QP type
+  using Settings = OcpQpIpmSettings<Scalar>;                    ///< solver settings
+  using Info = OcpQpIpmInfo<Scalar>;                            ///< result summary of a solve
+  using Iterate = detail::OcpIpmIterate<Scalar, NX, NU, NG>;    ///< per-stage primal-dual iterate
+  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;          ///< per-stage workspace shared with the backend
+  static constexpr int NC = ocp_rows(NX, NU, NG);               ///< rows `[x; u; g]` per stage: nx + nu + ng
+  using StateVec = Vec<Scalar, NX>;                             ///< nx
+  using InputVec = Vec<Scalar, NU>;                             ///< nu
+  using RowVec = Vec<Scalar, NC>;                               ///< one value per row (nc)
 
   /// \brief Allocates every buffer once (the only allocating call).
   /// \param[in] settings solver settings (validated by each solve())
@@ -206,6 +206,7 @@ class OcpQpIpm {
 
   /// \brief Current settings (mutable; validated at the next solve()).
   Settings& settings() noexcept { return settings_; }
+  /// \brief Current settings (read-only).
   const Settings& settings() const noexcept { return settings_; }
 
   /// \brief Solve the QP. Allocation-free.
@@ -354,6 +355,7 @@ class OcpQpIpm {
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
+  /// \cond RTOC_INTERNAL
  protected:
   template <typename T>
   static StageArray<T, N> make_array(Index horizon, const T& proto) {
@@ -794,6 +796,7 @@ class OcpQpIpm {
   Index m_ = 0;
   Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
   bool has_solution_ = false;
+  /// \endcond
 };
 
 }  // namespace rtoc

@@ -27,8 +27,8 @@
 ///                  dpi_k = P_{k+1} dx_{k+1} + p_{k+1}
 /// ```
 /// Flops of one factorisation (leading terms, general rows excluded): per stage
-/// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (Cholesky)
-/// + 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`; one solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage.
+/// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (Cholesky) +
+/// 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`; one solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage.
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -48,12 +48,12 @@ namespace rtoc {
 template <typename Scalar, int NX, int NU, int NG, int N>
 class RiccatiBackend {
  public:
-  using Qp = OcpQp<Scalar, NX, NU, NG, N>;
-  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;
-  using GainMat = Mat<Scalar, NU, NX>;
-  using StateMat = SqMat<Scalar, NX>;
+  using Qp = OcpQp<Scalar, NX, NU, NG, N>;                 ///< the QP type
+  using Work = detail::OcpIpmWork<Scalar, NX, NU, NG>;     ///< per-stage IPM workspace
+  using GainMat = Mat<Scalar, NU, NX>;                     ///< nu x nx
+  using StateMat = SqMat<Scalar, NX>;                      ///< nx x nx
 
-  /// Per-stage factor data.
+  /// Per-stage factor data (names of the file comment's math-to-code map).
   struct StageFactor {
     StateMat P, pa;
     Mat<Scalar, NX, NU> pb;
@@ -264,7 +264,7 @@ class RiccatiIpm : public OcpQpIpm<Scalar, NX, NU, NG, N, RiccatiBackend<Scalar,
 
  public:
   using Base::Base;
-  using GainMat = Mat<Scalar, NU, NX>;
+  using GainMat = Mat<Scalar, NU, NX>;  ///< nu x nx
 
   /// \brief Riccati feedback gain K_k (nu x nx) of the last factorisation (see RiccatiBackend::gain).
   const GainMat& gain(Index k) const { return this->backend_.gain(k); }

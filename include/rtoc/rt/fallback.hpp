@@ -40,15 +40,25 @@
 namespace rtoc {
 
 /// \brief Which controller produced the applied input.
+///
+/// `Primary`: the primary controller (MPC); `Lqr`: the LQR about the reference;
+/// `SafeStop`: the user's safe stop; `LastResort`: the clamped `u_last_resort` (zeros
+/// when it or the input bounds are not finite and ordered).
 enum class FallbackLevel : std::uint8_t { Primary = 0, Lqr = 1, SafeStop = 2, LastResort = 3 };
 
 /// \brief Why the chain left the primary controller on a tick.
+///
+/// `None` when the primary's input was applied; the other values as in the file
+/// comment's table (`SafeStopFailure` also when the settings are invalid).
 enum class FallbackReason : std::uint8_t {
   None = 0, PrimaryStatus, NonFinite, TimeBudget, Recovering, StateInvalid, LqrFailure, SafeStopFailure
 };
+/// \brief Number of FallbackReason values (size of `FallbackInfo::reason_count`).
 inline constexpr int kFallbackReasonCount = 8;
+/// \brief Number of FallbackLevel values (size of `FallbackInfo::level_count`).
 inline constexpr int kFallbackLevelCount = 4;
 
+/// \brief Name of a FallbackLevel (never null).
 constexpr const char* to_string(FallbackLevel l) noexcept {
   switch (l) {
     case FallbackLevel::Primary: return "Primary";
@@ -58,6 +68,7 @@ constexpr const char* to_string(FallbackLevel l) noexcept {
   }
   return "Unknown";
 }
+/// \brief Name of a FallbackReason (never null).
 constexpr const char* to_string(FallbackReason r) noexcept {
   switch (r) {
     case FallbackReason::None: return "None";
@@ -99,7 +110,7 @@ struct FallbackInfo {
   Status primary_status = Status::Success;          ///< status the primary returned
   std::int64_t primary_ns = 0;                      ///< primary compute time this tick
   int healthy_streak = 0;                           ///< consecutive healthy primary ticks
-  std::uint64_t ticks = 0;
+  std::uint64_t ticks = 0;                          ///< ticks since construction / reset_counters()
   std::array<std::uint64_t, kFallbackLevelCount> level_count{};    ///< ticks per level
   std::array<std::uint64_t, kFallbackReasonCount> reason_count{};  ///< ticks per reason
   std::uint64_t transitions = 0;                    ///< level changes
@@ -109,12 +120,12 @@ struct FallbackInfo {
 template <typename Scalar, typename Manifold, int NU>
 class FallbackChain {
  public:
-  static constexpr int NX = Manifold::nx;
-  static constexpr int NDX = Manifold::ndx;
-  using State = Vec<Scalar, NX>;
-  using Input = Vec<Scalar, NU>;
-  using Gain = Mat<Scalar, NU, NDX>;
-  using Settings = FallbackSettings<Scalar, NU>;
+  static constexpr int NX = Manifold::nx;            ///< ambient state size
+  static constexpr int NDX = Manifold::ndx;          ///< tangent state size
+  using State = Vec<Scalar, NX>;                     ///< nx
+  using Input = Vec<Scalar, NU>;                     ///< nu
+  using Gain = Mat<Scalar, NU, NDX>;                 ///< LQR gain (nu x ndx)
+  using Settings = FallbackSettings<Scalar, NU>;     ///< chain settings
 
   /// \param[in] settings chain settings (validated; on InvalidInput the chain
   ///                     applies `clamp(u_last_resort)` or zeros — see status())
@@ -197,6 +208,7 @@ class FallbackChain {
                                                             : FallbackReason::LqrFailure);
   }
 
+  /// \brief Info of the last tick and the counters.
   const FallbackInfo<Scalar>& info() const noexcept { return info_; }
   /// \brief Zero the counters (the current level is kept).
   void reset_counters() noexcept {
@@ -205,6 +217,7 @@ class FallbackChain {
     info_.level_count.fill(0);
     info_.reason_count.fill(0);
   }
+  /// \brief Settings given to the constructor.
   const Settings& settings() const noexcept { return s_; }
 
  private:

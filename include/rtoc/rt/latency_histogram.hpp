@@ -37,13 +37,20 @@ constexpr int floor_log2(std::uint64_t v) noexcept {
 /// \brief Log-linear histogram of durations in nanoseconds (see file comment).
 class LatencyHistogram {
  public:
+  /// S: values below 2^S ns have their own bucket; above, 2^(S-1) buckets per power of two.
   static constexpr int kSubBucketBits = 11;
+  /// 2^S = 2048: the exact buckets 0 .. 2047 ns.
   static constexpr std::uint64_t kSubBucketCount = std::uint64_t(1) << kSubBucketBits;  // 2048
+  /// 2^(S-1) = 1024: buckets per power of two above the exact range.
   static constexpr std::uint64_t kHalf = kSubBucketCount / 2;                         // 1024
+  /// Largest value stored [ns] (10 s); larger ones are clamped to it and counted in overflows().
   static constexpr std::uint64_t kMaxValue = 10'000'000'000ull;                        // 10 s in ns
 
+  /// \brief Empty histogram; allocates the counters (the only allocation).
   LatencyHistogram() : counts_(new std::uint64_t[kBucketTotal]()) { reset(); }
+  /// \brief Deep copy (allocates its own counters).
   LatencyHistogram(const LatencyHistogram& o) : counts_(new std::uint64_t[kBucketTotal]) { *this = o; }
+  /// \brief Copy the samples of `o` into this histogram's counters (no allocation).
   LatencyHistogram& operator=(const LatencyHistogram& o) {
     if (this != &o) {
       std::copy(o.counts_.get(), o.counts_.get() + kBucketTotal, counts_.get());
@@ -51,7 +58,10 @@ class LatencyHistogram {
     }
     return *this;
   }
+  /// \brief Take over the counters; the moved-from histogram has none and may only be
+  /// destroyed or move-assigned to.
   LatencyHistogram(LatencyHistogram&&) noexcept = default;
+  /// \brief Take over the counters (same rule for the moved-from histogram).
   LatencyHistogram& operator=(LatencyHistogram&&) noexcept = default;
 
   /// \brief Record one duration `ns` (nanoseconds). O(1), no allocation.
@@ -93,12 +103,14 @@ class LatencyHistogram {
     max_ = std::max(max_, o.max_);
   }
 
+  /// Number of samples recorded.
   std::uint64_t count() const noexcept { return total_; }
   /// Samples above kMaxValue (clamped).
   std::uint64_t overflows() const noexcept { return overflows_; }
   /// Exact minimum and maximum recorded (0 when empty).
   std::uint64_t min() const noexcept { return total_ ? min_ : 0; }
-  std::uint64_t max() const noexcept { return max_; }
+  std::uint64_t max() const noexcept { return max_; }  ///< exact maximum (0 when empty)
+  /// Mean of the recorded values [ns] (overflows counted as kMaxValue; 0 when empty).
   double mean() const noexcept { return total_ ? double(sum_) / double(total_) : 0.0; }
 
   /// \brief Value at percentile `p` in [0, 100]: the highest value equivalent to the
@@ -119,6 +131,7 @@ class LatencyHistogram {
 
   /// \brief Write a one-line report "n=... p50=... p99=... p99.9=... max=..." (microseconds).
   /// \param[out] buf  destination; truncated to `size` including the terminating NUL
+  /// \param[in]  size capacity of `buf` in bytes
   /// \return the number of characters that the full report has (snprintf semantics)
   int report(char* buf, std::size_t size) const noexcept {
     return std::snprintf(buf, size,
@@ -142,6 +155,7 @@ class LatencyHistogram {
     const int e = int(j / kHalf) + 1;
     return (kHalf + j % kHalf) << e;
   }
+  /// \brief Largest value mapped to bucket `i`.
   static std::uint64_t highest_equivalent(std::size_t i) noexcept {
     if (i < kSubBucketCount) return i;
     const int e = int((i - kSubBucketCount) / kHalf) + 1;

@@ -129,7 +129,7 @@ class PeriodicLoop {
   /// \param[in] period_ns period in nanoseconds (> 0)
   explicit PeriodicLoop(std::int64_t period_ns) noexcept : period_ns_(period_ns) {}
 
-  std::int64_t period_ns() const noexcept { return period_ns_; }
+  std::int64_t period_ns() const noexcept { return period_ns_; }  ///< period T [ns]
 
   /// \brief Run `ticks` periods; `fn(k)` is called at the start of tick k and returns
   /// false to stop early. Deadline of tick k: start + (k + 1) T.

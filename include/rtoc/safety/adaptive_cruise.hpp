@@ -27,14 +27,14 @@ namespace rtoc::safety_models {
 /// \brief ACC model (see file comment).
 template <typename S = double>
 struct AdaptiveCruise {
-  using Scalar = S;
-  static constexpr int nx = 2;
-  static constexpr int nu = 1;
-  using State = Vec<S, 2>;
-  using Input = Vec<S, 1>;
-  using StateJacobian = Mat<S, 2, 2>;
-  using InputJacobian = Mat<S, 2, 1>;
-  using Manifold = EuclideanManifold<S, 2>;
+  using Scalar = S;                            ///< float or double
+  static constexpr int nx = 2;                 ///< state size
+  static constexpr int nu = 1;                 ///< input size
+  using State = Vec<S, 2>;                     ///< `[v, z]` [m/s, m]
+  using Input = Vec<S, 1>;                     ///< wheel force [N]
+  using StateJacobian = Mat<S, 2, 2>;          ///< df/dx
+  using InputJacobian = Mat<S, 2, 1>;          ///< df/du
+  using Manifold = EuclideanManifold<S, 2>;    ///< R^2
 
   S mass = S(1650);     ///< m [kg]
   S f0 = S(0.1);        ///< [N]
@@ -47,16 +47,18 @@ struct AdaptiveCruise {
   S headway = S(1.8);   ///< T [s]
   S gravity = S(9.81);  ///< g [m/s^2]
 
-  constexpr Index state_dim() const noexcept { return nx; }
-  constexpr Index input_dim() const noexcept { return nu; }
+  constexpr Index state_dim() const noexcept { return nx; }  ///< 2
+  constexpr Index input_dim() const noexcept { return nu; }  ///< 1
 
   /// \brief Rolling resistance and drag F_r(v) [N].
   S resistance(S v) const noexcept { return f0 + f1 * v + f2 * v * v; }
 
+  /// \brief Continuous dynamics `[vdot, zdot] = [(u - F_r(v)) / m, v0 - v]`.
   void f(const State& x, const Input& u, State& xdot) const noexcept {
     xdot(0) = (u(0) - resistance(x(0))) / mass;
     xdot(1) = v_lead - x(0);
   }
+  /// \brief Analytic Jacobians `fx = [-(f1 + 2 f2 v)/m, 0; -1, 0]`, `fu = [1/m; 0]`.
   void jacobians(const State& x, const Input&, StateJacobian& fx, InputJacobian& fu) const noexcept {
     fx << -(f1 + S(2) * f2 * x(0)) / mass, S(0), S(-1), S(0);
     fu << S(1) / mass, S(0);
@@ -78,8 +80,9 @@ struct AdaptiveCruise {
         },
         this);
   }
-  /// \brief Input bounds [-c_d m g, c_a m g].
+  /// \brief Input lower bound -c_d m g [N].
   Input u_min() const { return Input::Constant(-c_d * mass * gravity); }
+  /// \brief Input upper bound c_a m g [N].
   Input u_max() const { return Input::Constant(c_a * mass * gravity); }
 };
 

@@ -32,12 +32,12 @@ enum class BarrierShape : unsigned char { HalfSpace, Ball, User };
 /// \tparam NX     state size, fixed or Dynamic
 template <typename Scalar, int NX>
 struct Barrier {
-  using State = Vec<Scalar, NX>;
-  using Hessian = SqMat<Scalar, NX>;
+  using State = Vec<Scalar, NX>;       ///< nx
+  using Hessian = SqMat<Scalar, NX>;   ///< nx x nx
   /// User barrier: returns h(x) and writes grad (nx) and hess (nx x nx, symmetric).
   using UserFunction = Scalar (*)(const void* context, const State& x, State& grad, Hessian& hess);
 
-  BarrierShape shape = BarrierShape::HalfSpace;
+  BarrierShape shape = BarrierShape::HalfSpace;  ///< which formula `evaluate` uses
   State a;           ///< half space: normal a; ball: centre c
   State w;           ///< ball: coordinate weights (1 on the position coordinates)
   Scalar b = 0;      ///< half space: offset b; ball: r^2

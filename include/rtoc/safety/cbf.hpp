@@ -75,8 +75,12 @@ struct CbfRow {
 /// \brief Workspace of `build_cbf_row` (allocated once, for Dynamic sizes).
 template <typename Scalar, int NX>
 struct CbfWorkspace {
+  ///@{
+  /// `grad = dh/dx` and (relative degree 2 only) `t1 = dpsi_1/dx'` at the last x (nx each).
   Vec<Scalar, NX> grad, t1;
-  SqMat<Scalar, NX> hess;
+  ///@}
+  SqMat<Scalar, NX> hess;  ///< d2h/dx2 of a user barrier at the last x (nx x nx)
+  /// \param[in] nx state size (must be given for Dynamic NX); zero-initialised
   explicit CbfWorkspace(Index nx = (NX == Dynamic ? 0 : NX)) : grad(nx), t1(nx), hess(nx, nx) {
     grad.setZero();
     t1.setZero();

@@ -76,16 +76,16 @@ struct CbfQpFilterInfo {
 template <typename System, int MaxCbf>
 class CbfQpFilter {
  public:
-  using Scalar = typename System::Scalar;
-  static constexpr int NX = System::nx;
-  static constexpr int NU = System::nu;
-  static constexpr int NZ = size_add(NU, 1);
-  using State = typename System::State;
-  using Input = typename System::Input;
-  using Settings = CbfQpFilterSettings<Scalar>;
-  using Info = CbfQpFilterInfo<Scalar>;
-  using CbfType = Cbf<Scalar, NX>;
-  using Qp = DenseQp<Scalar, NZ, MaxCbf>;
+  using Scalar = typename System::Scalar;        ///< float or double
+  static constexpr int NX = System::nx;          ///< state size (or Dynamic)
+  static constexpr int NU = System::nu;          ///< input size (or Dynamic)
+  static constexpr int NZ = size_add(NU, 1);     ///< QP variables z = [u; delta]: nu + 1
+  using State = typename System::State;          ///< nx
+  using Input = typename System::Input;          ///< nu
+  using Settings = CbfQpFilterSettings<Scalar>;  ///< filter settings
+  using Info = CbfQpFilterInfo<Scalar>;          ///< result summary of a filter() call
+  using CbfType = Cbf<Scalar, NX>;               ///< one (HO)CBF
+  using Qp = DenseQp<Scalar, NZ, MaxCbf>;        ///< the inner QP solver, one row per CBF
 
   /// \brief Allocate everything. Bounds start at +-inf, W = I, no CBF.
   /// \param[in] system   control-affine system (copied)
@@ -238,7 +238,9 @@ class CbfQpFilter {
   const Input& input() const noexcept { return u_; }
   /// \brief Info of the last `filter` call.
   const Info& info() const noexcept { return info_; }
+  /// \brief Current settings (constructor or last successful set_settings()).
   const Settings& settings() const noexcept { return settings_; }
+  /// \brief The control-affine system (the constructor's copy).
   const System& system() const noexcept { return sys_; }
   /// \brief The inner QP solver (read-only, e.g. for its Info).
   const Qp& qp() const noexcept { return qp_; }

@@ -29,22 +29,22 @@ class ControlAffine {
   static_assert(is_model_v<Model>, "ControlAffine needs a type satisfying the model concept");
 
  public:
-  using Scalar = typename Model::Scalar;
-  static constexpr int nx = Model::nx;
-  static constexpr int nu = Model::nu;
-  using State = typename Model::State;
-  using Input = typename Model::Input;
-  using StateJacobian = typename Model::StateJacobian;
-  using InputJacobian = typename Model::InputJacobian;
+  using Scalar = typename Model::Scalar;                 ///< float or double
+  static constexpr int nx = Model::nx;                   ///< state size (or Dynamic)
+  static constexpr int nu = Model::nu;                   ///< input size (or Dynamic)
+  using State = typename Model::State;                   ///< nx
+  using Input = typename Model::Input;                   ///< nu
+  using StateJacobian = typename Model::StateJacobian;   ///< nx x nx
+  using InputJacobian = typename Model::InputJacobian;   ///< nx x nu
 
   /// \param[in] model the model (copied); allocates its zero input once
   explicit ControlAffine(const Model& model) : model_(model), u0_(model.input_dim()) {
     u0_.setZero();
   }
 
-  Index state_dim() const noexcept { return model_.state_dim(); }
-  Index input_dim() const noexcept { return model_.input_dim(); }
-  const Model& model() const noexcept { return model_; }
+  Index state_dim() const noexcept { return model_.state_dim(); }  ///< run-time nx of the model
+  Index input_dim() const noexcept { return model_.input_dim(); }  ///< run-time nu of the model
+  const Model& model() const noexcept { return model_; }           ///< the wrapped model
 
   /// \brief Drift, drift Jacobian and input matrix at x (all outputs pre-sized).
   /// \param[in]  x     state (nx)

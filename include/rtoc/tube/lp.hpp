@@ -60,6 +60,7 @@ struct DenseLpSettings {
   /// multipliers `lam_i |a_i| >= -tol |c|` count as non-negative.
   Scalar optimality_tolerance = Scalar(1e3) * std::numeric_limits<Scalar>::epsilon();
 
+  /// \brief Success when every field is in its documented range, else InvalidInput.
   Status validate() const noexcept {
     const bool good = max_iterations >= 0 && feasibility_tolerance > 0 && std::isfinite(feasibility_tolerance) &&
                       optimality_tolerance > 0 && std::isfinite(optimality_tolerance);
@@ -87,10 +88,10 @@ class DenseLp {
   static constexpr int MC = size_add(NC, 1);  // and its bound t >= -1
 
  public:
-  using Settings = DenseLpSettings<Scalar>;
-  using Info = DenseLpInfo<Scalar>;
-  using VarVec = Vec<Scalar, NV>;
-  using RowVec = Vec<Scalar, NC>;
+  using Settings = DenseLpSettings<Scalar>;  ///< solver settings
+  using Info = DenseLpInfo<Scalar>;          ///< result summary of a solve
+  using VarVec = Vec<Scalar, NV>;            ///< n
+  using RowVec = Vec<Scalar, NC>;            ///< m (one value per row)
 
   /// \param[in] settings see DenseLpSettings, \param[in] nv, nc sizes (for Dynamic ones)
   explicit DenseLp(const Settings& settings = {}, Index nv = (NV == Dynamic ? 0 : NV),
@@ -101,7 +102,9 @@ class DenseLp {
     assert((NV == Dynamic || nv == NV) && (NC == Dynamic || nc == NC) && "DenseLp: size mismatch");
   }
 
+  /// \brief Current settings.
   const Settings& settings() const noexcept { return settings_; }
+  /// \brief Replace the settings (checked by the next solve()).
   void set_settings(const Settings& s) noexcept { settings_ = s; }
 
   /// \brief Solves `min c'x s.t. A x <= b` from scratch (phase 1 from x = 0, then phase 2).
@@ -137,6 +140,7 @@ class DenseLp {
     return info_;
   }
 
+  /// \brief Info of the last solve() or find_feasible().
   const Info& info() const noexcept { return info_; }
   /// \brief Minimiser of the last successful solve.
   const VarVec& x() const noexcept { return xs_; }
@@ -144,8 +148,8 @@ class DenseLp {
   const RowVec& multipliers() const noexcept { return lam_; }
   /// \brief Inscribed-ball radius (capped at 1) found by the last phase 1 (0 when skipped).
   Scalar depth() const noexcept { return depth_; }
-  Index nv() const noexcept { return nv_; }
-  Index nc() const noexcept { return nc_; }
+  Index nv() const noexcept { return nv_; }  ///< number of variables n
+  Index nc() const noexcept { return nc_; }  ///< number of rows m
 
  private:
   using Storage = Mat<Scalar, MC, MV>;

@@ -42,24 +42,29 @@ struct MrpiSettings {
 };
 
 /// \brief `F(alpha, s) = (1-alpha)^{-1} (+)_{k<s} A^k W` (see the file comment).
+/// \tparam Scalar_ float or double
+/// \tparam NX      state size (fixed or Dynamic)
+/// \tparam WSet    type of the disturbance set W (a set of tube/sets.hpp)
 template <typename Scalar_, int NX, typename WSet>
 class MrpiSet {
  public:
-  using Scalar = Scalar_;
-  static constexpr int Dim = NX;
-  using StateVec = Vec<Scalar, NX>;
-  using StateMat = SqMat<Scalar, NX>;
+  using Scalar = Scalar_;               ///< float or double
+  static constexpr int Dim = NX;        ///< dimension nx (or Dynamic)
+  using StateVec = Vec<Scalar, NX>;     ///< nx
+  using StateMat = SqMat<Scalar, NX>;   ///< nx x nx
 
+  /// \brief The empty Minkowski sum (no terms, scale 1; its support function is 0) over
+  /// `w` in dimension nx; set_terms() fills it.
   MrpiSet(const WSet& w, Index nx) : w_(w), nx_(nx) {}
 
-  Index dim() const noexcept { return nx_; }
+  Index dim() const noexcept { return nx_; }  ///< nx
   /// \brief Number of Minkowski terms s.
   Index terms() const noexcept { return Index(powers_.size()); }
   /// \brief Scale `(1 - alpha)^{-1}`.
   Scalar scale() const noexcept { return scale_; }
   /// \brief `A_K^k`, k < s.
   const StateMat& power(Index k) const { return powers_[size_t(k)]; }
-  const WSet& disturbance_set() const noexcept { return w_; }
+  const WSet& disturbance_set() const noexcept { return w_; }  ///< W
 
   /// \brief `h_{F_s}(a)`, the support function before scaling.
   template <typename D>
@@ -72,10 +77,13 @@ class MrpiSet {
     }
     return h;
   }
+  /// \brief `h(a) = (1-alpha)^{-1} h_{F_s}(a)`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     return scale_ * unscaled_support(a);
   }
+  /// \brief `(1-alpha)^{-1} sum_k A^k w_k*`, with w_k* the support point of W in
+  /// direction `(A^k)'a`.
   template <typename D>
   StateVec support_point(const Eigen::MatrixBase<D>& a) const {
     StateVec s = StateVec::Zero(nx_), at(nx_);
@@ -133,6 +141,7 @@ struct MrpiResult {
   Scalar epsilon = 0;                    ///< the requested epsilon
   MrpiSet<Scalar, NX, WSet> set;         ///< F(alpha, s) (empty sum unless Success/MaxIterations)
 
+  /// \brief InvalidInput with an empty set over `w` (dimension nx), filled by compute_mrpi.
   MrpiResult(const WSet& w, Index nx) : set(w, nx) {}
 };
 
@@ -153,6 +162,7 @@ typename Derived::Scalar spectral_radius(const Eigen::MatrixBase<Derived>& a) {
 /// \param[in] w       disturbance set: Box, Zonotope, VPolytope or HPolytope (bounded), origin in
 ///                    its interior
 /// \param[in] epsilon outer-approximation accuracy in the infinity norm, > 0
+/// \param[in] settings iteration cap and Schur-stability margin
 /// \return status InvalidInput when a_k or epsilon is not finite, epsilon <= 0, a_k is not Schur
 ///         stable, W is invalid, unbounded, or does not contain the origin in its interior;
 ///         MaxIterations when `max_s` terms do not reach the bound (the set of the last s,

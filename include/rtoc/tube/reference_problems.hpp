@@ -20,9 +20,12 @@ namespace rtoc::reference {
 /// \brief Data of the Mayne–Seron–Raković double-integrator example (see the file comment).
 template <typename S = double>
 struct DoubleIntegratorTube {
+  ///@{
+  /// `A = [1 1; 0 1]`, `Q = I`, and `P` the DARE solution of (A, B, Q, R).
   SqMat<S, 2> A, Q, P;
-  Vec<S, 2> B;
-  SqMat<S, 1> R;
+  ///@}
+  Vec<S, 2> B;                    ///< `[0.5; 1]`
+  SqMat<S, 1> R;                  ///< 0.01
   Mat<S, 1, 2> K;                 ///< ancillary gain, u = ub + K (x - xb)
   HPolytope<S, 2, 1> X{2, 1};     ///< x2 <= 2
   HPolytope<S, 1, 2> U{1, 2};     ///< |u| <= 1

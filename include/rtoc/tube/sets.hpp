@@ -49,21 +49,28 @@ namespace rtoc {
 /// \brief Axis-aligned box `{x : |x - c| <= r}` (componentwise), r >= 0.
 template <typename Scalar_, int N>
 struct Box {
-  using Scalar = Scalar_;
-  static constexpr int Dim = N;
+  using Scalar = Scalar_;            ///< float or double
+  static constexpr int Dim = N;      ///< dimension n (or Dynamic)
+  ///@{
+  /// Centre c and componentwise half-widths r (n each).
   Vec<Scalar, N> center, radius;
+  ///@}
 
+  /// \brief The point box at the origin (c = r = 0) of dimension n.
   explicit Box(Index n = (N == Dynamic ? 0 : N)) : center(Vec<Scalar, N>::Zero(n)), radius(Vec<Scalar, N>::Zero(n)) {}
+  /// \brief Box with centre `c` and half-widths `r`.
   Box(const Vec<Scalar, N>& c, const Vec<Scalar, N>& r) : center(c), radius(r) {}
   /// \brief The box `[lb, ub]`.
   static Box from_bounds(const Vec<Scalar, N>& lb, const Vec<Scalar, N>& ub) {
     return Box((lb + ub) / Scalar(2), (ub - lb) / Scalar(2));
   }
-  Index dim() const noexcept { return center.size(); }
+  Index dim() const noexcept { return center.size(); }  ///< n
+  /// \brief `h(a) = a'c + |r .* a|_1`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     return a.dot(center) + a.cwiseAbs().dot(radius);
   }
+  /// \brief The vertex `c + r .* sign(a)` (sign(0) = +1).
   template <typename D>
   Vec<Scalar, N> support_point(const Eigen::MatrixBase<D>& a) const {
     Vec<Scalar, N> s = center;
@@ -80,21 +87,25 @@ struct Box {
 /// \brief Zonotope `{c + G v : |v|_inf <= 1}` with NGEN generators (columns of G).
 template <typename Scalar_, int N, int NGEN>
 struct Zonotope {
-  using Scalar = Scalar_;
-  static constexpr int Dim = N;
-  Vec<Scalar, N> center;
-  Mat<Scalar, N, NGEN> generators;
+  using Scalar = Scalar_;              ///< float or double
+  static constexpr int Dim = N;        ///< dimension n (or Dynamic)
+  Vec<Scalar, N> center;               ///< centre c (n)
+  Mat<Scalar, N, NGEN> generators;     ///< generator matrix G (n x ngen)
 
+  /// \brief Zero centre and `ngen` zero generators in dimension n.
   explicit Zonotope(Index n = (N == Dynamic ? 0 : N), Index ngen = (NGEN == Dynamic ? 0 : NGEN))
       : center(Vec<Scalar, N>::Zero(n)), generators(Mat<Scalar, N, NGEN>::Zero(n, ngen)) {}
+  /// \brief Zonotope with centre `c` and generators `g` (columns).
   Zonotope(const Vec<Scalar, N>& c, const Mat<Scalar, N, NGEN>& g) : center(c), generators(g) {}
-  Index dim() const noexcept { return center.size(); }
+  Index dim() const noexcept { return center.size(); }  ///< n
+  /// \brief `h(a) = a'c + |G'a|_1`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     Scalar h = a.dot(center);
     for (Index j = 0; j < generators.cols(); ++j) h += std::abs(generators.col(j).dot(a));
     return h;
   }
+  /// \brief The vertex `c + G sign(G'a)` (sign(0) = +1).
   template <typename D>
   Vec<Scalar, N> support_point(const Eigen::MatrixBase<D>& a) const {
     Vec<Scalar, N> s = center;
@@ -102,6 +113,7 @@ struct Zonotope {
       s += generators.col(j).dot(a) >= Scalar(0) ? generators.col(j) : Vec<Scalar, N>(-generators.col(j));
     return s;
   }
+  /// \brief Success, or InvalidInput for non-finite data.
   Status validate() const {
     return all_finite(center) && all_finite(generators) ? Status::Success : Status::InvalidInput;
   }
@@ -110,20 +122,24 @@ struct Zonotope {
 /// \brief Polytope in vertex form `conv{columns of V}` (NVERT vertices).
 template <typename Scalar_, int N, int NVERT>
 struct VPolytope {
-  using Scalar = Scalar_;
-  static constexpr int Dim = N;
-  Mat<Scalar, N, NVERT> vertices;
+  using Scalar = Scalar_;              ///< float or double
+  static constexpr int Dim = N;        ///< dimension n (or Dynamic)
+  Mat<Scalar, N, NVERT> vertices;      ///< vertices v_j as columns (n x nvert)
 
+  /// \brief `nv` zero vertices in dimension n.
   explicit VPolytope(Index n = (N == Dynamic ? 0 : N), Index nv = (NVERT == Dynamic ? 0 : NVERT))
       : vertices(Mat<Scalar, N, NVERT>::Zero(n, nv)) {}
+  /// \brief The convex hull of the columns of `v`.
   explicit VPolytope(const Mat<Scalar, N, NVERT>& v) : vertices(v) {}
-  Index dim() const noexcept { return vertices.rows(); }
+  Index dim() const noexcept { return vertices.rows(); }  ///< n
+  /// \brief `h(a) = max_j a'v_j` (-inf without vertices).
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     Scalar h = -std::numeric_limits<Scalar>::infinity();
     for (Index j = 0; j < vertices.cols(); ++j) h = std::max(h, vertices.col(j).dot(a));
     return h;
   }
+  /// \brief The first vertex attaining `max_j a'v_j` (requires at least one vertex).
   template <typename D>
   Vec<Scalar, N> support_point(const Eigen::MatrixBase<D>& a) const {
     Index best = 0;
@@ -137,6 +153,7 @@ struct VPolytope {
     }
     return vertices.col(best);
   }
+  /// \brief Success, or InvalidInput for no vertex or non-finite data.
   Status validate() const {
     return vertices.cols() > 0 && all_finite(vertices) ? Status::Success : Status::InvalidInput;
   }
@@ -145,16 +162,20 @@ struct VPolytope {
 /// \brief Polytope in half-space form `{x : F x <= g}` (NF rows). `support()` solves an LP.
 template <typename Scalar_, int N, int NF>
 struct HPolytope {
-  using Scalar = Scalar_;
-  static constexpr int Dim = N;
-  Mat<Scalar, NF, N> F;
-  Vec<Scalar, NF> g;
+  using Scalar = Scalar_;              ///< float or double
+  static constexpr int Dim = N;        ///< dimension n (or Dynamic)
+  Mat<Scalar, NF, N> F;                ///< facet normals as rows (nf x n)
+  Vec<Scalar, NF> g;                   ///< facet offsets (nf); +inf = row absent
 
+  /// \brief `nf` zero rows in dimension n (`0 x <= 0`: all of R^n); sizes the LP workspace.
   explicit HPolytope(Index n = (N == Dynamic ? 0 : N), Index nf = (NF == Dynamic ? 0 : NF))
       : F(Mat<Scalar, NF, N>::Zero(nf, n)), g(Vec<Scalar, NF>::Zero(nf)), lp_(DenseLpSettings<Scalar>{}, n, nf) {}
+  /// \brief The set `{x : f x <= gg}`; sizes the LP workspace (allocates).
   HPolytope(const Mat<Scalar, NF, N>& f, const Vec<Scalar, NF>& gg)
       : F(f), g(gg), lp_(DenseLpSettings<Scalar>{}, f.cols(), f.rows()) {}
+  /// \brief Copies F and g; the copy gets its own LP workspace (allocates).
   HPolytope(const HPolytope& o) : F(o.F), g(o.g), lp_(DenseLpSettings<Scalar>{}, o.F.cols(), o.F.rows()) {}
+  /// \brief Copies F and g and re-sizes the LP workspace (allocates).
   HPolytope& operator=(const HPolytope& o) {
     if (this != &o) {
       F = o.F;
@@ -164,8 +185,8 @@ struct HPolytope {
     return *this;
   }
 
-  Index dim() const noexcept { return F.cols(); }
-  Index rows() const noexcept { return F.rows(); }
+  Index dim() const noexcept { return F.cols(); }   ///< n
+  Index rows() const noexcept { return F.rows(); }  ///< number of rows nf
 
   /// \brief `h(a)`: +inf when the set is unbounded along a, -inf when it is empty
   /// (`last_status()` then says Unbounded / Infeasible), NaN for any other failure.
@@ -201,6 +222,7 @@ struct HPolytope {
       if (F.row(i).dot(x) - g(i) > tol * std::max(Scalar(1), std::abs(g(i)))) return false;
     return true;
   }
+  /// \brief Success, or InvalidInput for a non-finite F or a NaN in g (infinite g allowed).
   Status validate() const { return all_finite(F) && no_nan(g) ? Status::Success : Status::InvalidInput; }
 
  private:
@@ -214,18 +236,21 @@ struct HPolytope {
 /// \brief Linear image `M S` of a set S (M: m x n).
 template <typename Set, int M>
 struct LinearImage {
-  using Scalar = typename Set::Scalar;
-  static constexpr int Dim = M;
-  Mat<Scalar, M, Set::Dim> map;
-  Set set;
+  using Scalar = typename Set::Scalar;   ///< scalar of the underlying set
+  static constexpr int Dim = M;          ///< dimension m of the image (or Dynamic)
+  Mat<Scalar, M, Set::Dim> map;          ///< M (m x n)
+  Set set;                               ///< S (a copy)
 
+  /// \brief The image `m s` (copies both).
   LinearImage(const Mat<Scalar, M, Set::Dim>& m, const Set& s) : map(m), set(s) {}
-  Index dim() const noexcept { return map.rows(); }
+  Index dim() const noexcept { return map.rows(); }  ///< m
+  /// \brief `h_{MS}(a) = h_S(M'a)`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     const Vec<Scalar, Set::Dim> at = map.transpose() * a;
     return set.support(at);
   }
+  /// \brief `M s*` with s* the support point of S in direction `M'a`.
   template <typename D>
   Vec<Scalar, M> support_point(const Eigen::MatrixBase<D>& a) const {
     const Vec<Scalar, Set::Dim> at = map.transpose() * a;
@@ -236,17 +261,20 @@ struct LinearImage {
 /// \brief Minkowski sum `S1 (+) S2`.
 template <typename S1, typename S2>
 struct MinkowskiSum {
-  using Scalar = typename S1::Scalar;
-  static constexpr int Dim = S1::Dim;
-  S1 first;
-  S2 second;
+  using Scalar = typename S1::Scalar;    ///< scalar of the first set
+  static constexpr int Dim = S1::Dim;    ///< dimension of the first set (both must agree)
+  S1 first;                              ///< S1 (a copy)
+  S2 second;                             ///< S2 (a copy)
 
+  /// \brief `a (+) b` (copies both; the dimensions must agree, asserted).
   MinkowskiSum(const S1& a, const S2& b) : first(a), second(b) { assert(a.dim() == b.dim()); }
-  Index dim() const noexcept { return first.dim(); }
+  Index dim() const noexcept { return first.dim(); }  ///< n
+  /// \brief `h_S1(a) + h_S2(a)`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     return first.support(a) + second.support(a);
   }
+  /// \brief Sum of the two sets' support points in direction `a`.
   template <typename D>
   Vec<Scalar, Dim> support_point(const Eigen::MatrixBase<D>& a) const {
     return first.support_point(a) + second.support_point(a);
@@ -256,17 +284,20 @@ struct MinkowskiSum {
 /// \brief Scaled set `t S`, t >= 0.
 template <typename Set>
 struct ScaledSet {
-  using Scalar = typename Set::Scalar;
-  static constexpr int Dim = Set::Dim;
-  Scalar factor;
-  Set set;
+  using Scalar = typename Set::Scalar;   ///< scalar of the underlying set
+  static constexpr int Dim = Set::Dim;   ///< dimension of the underlying set
+  Scalar factor;                         ///< t >= 0
+  Set set;                               ///< S (a copy)
 
+  /// \brief `t s` (copies `s`; t >= 0, asserted).
   ScaledSet(Scalar t, const Set& s) : factor(t), set(s) { assert(t >= Scalar(0)); }
-  Index dim() const noexcept { return set.dim(); }
+  Index dim() const noexcept { return set.dim(); }  ///< n
+  /// \brief `t h_S(a)`.
   template <typename D>
   Scalar support(const Eigen::MatrixBase<D>& a) const {
     return factor * set.support(a);
   }
+  /// \brief `t` times the support point of S in direction `a`.
   template <typename D>
   Vec<Scalar, Dim> support_point(const Eigen::MatrixBase<D>& a) const {
     return factor * set.support_point(a);

@@ -82,13 +82,20 @@ struct InvariantSetResult {
   Status status = Status::InvalidInput;  ///< Success, MaxIterations, Infeasible, InvalidInput
   int steps = 0;                         ///< k* of the finite determination
   HPolytopeX<Scalar, N> set;             ///< O_inf (non-redundant rows)
+  /// \brief InvalidInput with a row-less set (all of R^n) in dimension n.
   explicit InvariantSetResult(Index n) : set(n, 0) {}
 };
 
 /// \brief Maximal positively invariant set of `x+ = A x` inside `{x : G x <= h}` (see the file
 /// comment). A must be Schur stable and the constraint set bounded with the origin in its
 /// interior for finite determination (Gilbert & Tan 1991, Thm 4.1).
+/// \param[in] a         system matrix A (n x n), finite
+/// \param[in] c         constraint set `{x : G x <= h}` (dimension n, finite data)
 /// \param[in] max_steps cap on k (>= 1); reached -> MaxIterations (the rows so far are an outer bound)
+/// \param[in] tol       relative redundancy tolerance: a new row is redundant when its LP
+///                      maximum is `<= h_i + tol max(1, |h_i|)` (also passed to remove_redundant_rows)
+/// \return status Success; MaxIterations; Infeasible (the set is empty); InvalidInput
+///         (non-finite data, max_steps < 1, size mismatch); NumericalFailure (an LP failed)
 template <typename Scalar, int N, typename DA, int NF>
 InvariantSetResult<Scalar, N> maximal_invariant_set(const Eigen::MatrixBase<DA>& a, const HPolytope<Scalar, N, NF>& c,
                                                     int max_steps = 200, Scalar tol = Scalar(1e-9)) {

@@ -71,8 +71,8 @@ enum class TubeTerminal {
 /// \brief Settings of `TubeMpc`.
 template <typename Scalar>
 struct TubeMpcSettings {
-  TubeInitialState initial_state = TubeInitialState::Fixed;
-  TubeTerminal terminal = TubeTerminal::MaximalInvariant;
+  TubeInitialState initial_state = TubeInitialState::Fixed;   ///< how xb_0 is chosen
+  TubeTerminal terminal = TubeTerminal::MaximalInvariant;     ///< terminal constraint of the nominal QP
   OcpQpIpmSettings<Scalar> qp{};       ///< settings of the nominal QP solver
   int terminal_max_steps = 200;        ///< cap of the O_inf computation
 };
@@ -93,16 +93,20 @@ struct TubeMpcInfo {
 template <typename Scalar, int NX, int NU, int N = Dynamic>
 class TubeMpc {
  public:
-  using Settings = TubeMpcSettings<Scalar>;
-  using Info = TubeMpcInfo<Scalar>;
-  using StateVec = Vec<Scalar, NX>;
-  using InputVec = Vec<Scalar, NU>;
-  using StateMat = SqMat<Scalar, NX>;
-  using InputMat = Mat<Scalar, NX, NU>;
-  using GainMat = Mat<Scalar, NU, NX>;
-  using Qp = OcpQp<Scalar, NX, NU, Dynamic, N>;
-  using Solver = RiccatiIpm<Scalar, NX, NU, Dynamic, N>;
+  using Settings = TubeMpcSettings<Scalar>;         ///< controller settings
+  using Info = TubeMpcInfo<Scalar>;                 ///< result summary of a step()
+  using StateVec = Vec<Scalar, NX>;                 ///< nx
+  using InputVec = Vec<Scalar, NU>;                 ///< nu
+  using StateMat = SqMat<Scalar, NX>;               ///< nx x nx
+  using InputMat = Mat<Scalar, NX, NU>;             ///< nx x nu (B)
+  using GainMat = Mat<Scalar, NU, NX>;              ///< nu x nx (K)
+  using Qp = OcpQp<Scalar, NX, NU, Dynamic, N>;     ///< the nominal QP (general rows set by setup())
+  using Solver = RiccatiIpm<Scalar, NX, NU, Dynamic, N>;  ///< its interior-point solver
 
+  /// \brief Sizes the QP and the plan storage (allocates); setup() must run before step().
+  /// \param[in] settings controller settings
+  /// \param[in] horizon  N (must equal the template N when fixed)
+  /// \param[in] nx, nu   state and input sizes (must equal NX, NU when fixed)
   explicit TubeMpc(const Settings& settings = {}, Index horizon = (N == Dynamic ? 1 : N),
                    Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU))
       : settings_(settings), qp_(horizon, nx, nu, 0), solver_(settings.qp, horizon, nx, nu, 0),
@@ -297,19 +301,22 @@ class TubeMpc {
 
   const InputVec& u() const noexcept { return u_; }                 ///< input of the last step
   const StateVec& nominal_state() const noexcept { return xbar_; }  ///< xb_0 of the last step
-  const Info& info() const noexcept { return info_; }
-  const Settings& settings() const noexcept { return settings_; }
-  const GainMat& gain() const noexcept { return k_; }
-  /// \brief Nominal plan of the last successful QP: states (nx x N+1) and inputs (nx x N).
+  const Info& info() const noexcept { return info_; }               ///< info of the last step
+  const Settings& settings() const noexcept { return settings_; }   ///< settings given to the constructor
+  const GainMat& gain() const noexcept { return k_; }               ///< ancillary gain K of the last setup()
+  /// \brief Nominal plan of the last successful QP: states (nx x N+1) and inputs (nu x N).
   const Mat<Scalar, NX, Dynamic>& plan_states() const noexcept { return plan_x_; }
+  /// \brief Nominal inputs of the last successful QP (nu x N).
   const Mat<Scalar, NU, Dynamic>& plan_inputs() const noexcept { return plan_u_; }
   /// \brief X (-) Z, U (-) K Z and the terminal set of the last setup().
   const HPolytopeX<Scalar, NX>& tightened_state_set() const noexcept { return xt_; }
+  /// \brief U (-) K Z of the last setup().
   const HPolytopeX<Scalar, NU>& tightened_input_set() const noexcept { return ut_; }
+  /// \brief Terminal set of the nominal problem of the last setup() (no rows for TubeTerminal::None).
   const HPolytopeX<Scalar, NX>& terminal_set() const noexcept { return xf_; }
   /// \brief General QP rows per stage chosen by setup().
   Index general_rows() const noexcept { return ng_; }
-  const Qp& qp() const noexcept { return qp_; }
+  const Qp& qp() const noexcept { return qp_; }  ///< the nominal QP of the last setup() / step()
 
  private:
   // Free variant only: switch stage 0 to (or back from) the Fixed problem at the prediction.
@@ -393,6 +400,7 @@ struct TubeDesign {
   Mat<Scalar, NU, NX> K;                 ///< ancillary gain, u = ub + K e (K = -K_dare)
   SqMat<Scalar, NX> P;                   ///< terminal weight (DARE solution)
   MrpiResult<Scalar, NX, WSet> mrpi;     ///< Z = mrpi.set
+  /// \brief InvalidInput, zero K and P, empty mRPI set over `w` (sizes nx, nu).
   TubeDesign(const WSet& w, Index nx, Index nu)
       : K(Mat<Scalar, NU, NX>::Zero(nu, nx)), P(SqMat<Scalar, NX>::Zero(nx, nx)), mrpi(w, nx) {}
 };

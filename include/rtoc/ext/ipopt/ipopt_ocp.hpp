@@ -164,23 +164,24 @@ inline Status to_status(Ipopt::ApplicationReturnStatus s) noexcept {
 template <typename Ocp>
 class IpoptOcpSolver {
  public:
-  using Scalar = typename Ocp::Scalar;
-  using Integrator = typename Ocp::Integrator;
-  using Manifold = typename Ocp::Manifold;
-  static constexpr int NX = Ocp::NX;
-  static constexpr int NU = Ocp::NU;
-  static constexpr int NG = Ocp::NG;
-  static constexpr int NH = Ocp::NH;
-  using State = typename Ocp::State;
-  using Input = typename Ocp::Input;
-  using StateJacobian = typename Integrator::StateJacobian;
-  using InputJacobian = typename Integrator::InputJacobian;
-  using Settings = IpoptOcpSettings;
-  using Result = IpoptOcpResult<Scalar>;
+  using Scalar = typename Ocp::Scalar;                        ///< scalar of the problem
+  using Integrator = typename Ocp::Integrator;                ///< discrete dynamics of the problem
+  using Manifold = typename Ocp::Manifold;                    ///< state manifold
+  static constexpr int NX = Ocp::NX;                          ///< ambient state size (or Dynamic)
+  static constexpr int NU = Ocp::NU;                          ///< input size (or Dynamic)
+  static constexpr int NG = Ocp::NG;                          ///< linear rows per stage (or Dynamic)
+  static constexpr int NH = Ocp::NH;                          ///< path-constraint rows (or Dynamic)
+  using State = typename Ocp::State;                          ///< nx
+  using Input = typename Ocp::Input;                          ///< nu
+  using StateJacobian = typename Integrator::StateJacobian;   ///< dF/dx (nx x nx, ambient)
+  using InputJacobian = typename Integrator::InputJacobian;   ///< dF/du (nx x nu, ambient)
+  using Settings = IpoptOcpSettings;                          ///< solver settings
+  using Result = IpoptOcpResult<Scalar>;                      ///< result summary of a solve
+  /// \brief `std::vector` with Eigen's aligned allocator.
   template <typename T>
   using Vector = std::vector<T, Eigen::aligned_allocator<T>>;
-  using StateTrajectory = Vector<State>;
-  using InputTrajectory = Vector<Input>;
+  using StateTrajectory = Vector<State>;                      ///< N+1 states
+  using InputTrajectory = Vector<Input>;                      ///< N inputs
 
   /// \param[in] ocp      problem (copied; mutable through ocp())
   /// \param[in] horizon  N >= 1
@@ -211,9 +212,11 @@ class IpoptOcpSolver {
 
   /// \brief The problem (mutable: references, weights, bounds; validated by solve()).
   Ocp& ocp() noexcept { return ocp_; }
+  /// \brief The problem (read-only).
   const Ocp& ocp() const noexcept { return ocp_; }
   /// \brief Settings (mutable; validated and applied by each solve()).
   Settings& settings() noexcept { return settings_; }
+  /// \brief Horizon N.
   Index horizon() const noexcept { return n_; }
 
   /// \brief Constant guess x_k = x, u_k = u (x projected onto the manifold).
