@@ -12,6 +12,48 @@ function(rtoc_add_example name)
   endif()
 endfunction()
 
+# The main demo (scripts/demo): every layer on the cart-pole; against MuJoCo as well when
+# the optional adapter target exists.
+rtoc_add_example(example_cartpole cartpole/main.cpp)
+if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
+  target_link_libraries(example_cartpole PRIVATE rtoc::mujoco)
+  target_compile_definitions(example_cartpole PRIVATE RTOC_HAVE_MUJOCO=1
+    RTOC_CARTPOLE_MJCF="${CMAKE_CURRENT_SOURCE_DIR}/cartpole/cartpole.xml")
+endif()
+if(RTOC_BUILD_TESTS)
+  if(CMAKE_CROSSCOMPILING)
+    set(rtoc_budget --budget-ms 0)
+  endif()
+  add_test(NAME example.cartpole COMMAND example_cartpole --short --out ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out ${rtoc_budget})
+  set_tests_properties(example.cartpole PROPERTIES LABELS example FIXTURES_SETUP cartpole_csv)
+  # The demo's plotting script on the CSV files just written (when matplotlib is there).
+  if(NOT CMAKE_CROSSCOMPILING)
+    find_program(RTOC_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+    if(RTOC_PYTHON3)
+      execute_process(COMMAND ${RTOC_PYTHON3} -c "import matplotlib" RESULT_VARIABLE rtoc_no_mpl OUTPUT_QUIET ERROR_QUIET)
+      if(rtoc_no_mpl EQUAL 0)
+        add_test(NAME example.cartpole_plots
+          COMMAND ${RTOC_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/plot_cartpole.py ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out --no-gif)
+        set_tests_properties(example.cartpole_plots PROPERTIES LABELS example FIXTURES_REQUIRED cartpole_csv)
+      endif()
+    endif()
+  endif()
+endif()
+
+# The README's code examples, verbatim, so that they keep compiling and working.
+rtoc_add_example(example_readme readme/main.cpp)
+if(RTOC_BUILD_TESTS)
+  add_test(NAME example.readme COMMAND example_readme)
+  set_tests_properties(example.readme PROPERTIES LABELS example)
+endif()
+
+# docs/tutorial.md's code: a model of one's own up to a running NMPC with fallback and CBF.
+rtoc_add_example(example_tutorial tutorial/main.cpp)
+if(RTOC_BUILD_TESTS)
+  add_test(NAME example.tutorial COMMAND example_tutorial)
+  set_tests_properties(example.tutorial PROPERTIES LABELS example)
+endif()
+
 rtoc_add_example(example_models models/main.cpp)
 if(RTOC_BUILD_TESTS)
   add_test(NAME example.models COMMAND example_models)
