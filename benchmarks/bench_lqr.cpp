@@ -40,7 +40,7 @@ Problem<12, 4> quadrotor() {
   using Quad = rtoc::models::Quadrotor<double>;
   Quad quad;
   rtoc::Rk4<Quad> rk(quad, 0.05);
-  Quad::State xn;
+  Quad::State xn = Quad::State::Zero();
   Problem<12, 4> p;
   rk.step_tangent(quad.hover_state(), quad.hover_input(), xn, p.A, p.B);
   p.Q.setIdentity();

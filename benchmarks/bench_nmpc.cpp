@@ -38,7 +38,7 @@ template <class Mpc, class Plant, class Retarget>
 void closed_loop(benchmark::State& st, Mpc& mpc, Plant& plant, typename Mpc::State x, Phase phase,
                  int period, Retarget&& retarget) {
   rtoc::LatencyHistogram hist;
-  typename Mpc::State xn;
+  typename Mpc::State xn = x;
   double qp_iters = 0, ticks = 0;
   long tick = 0;
   for (auto _ : st) {

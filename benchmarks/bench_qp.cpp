@@ -52,8 +52,8 @@ Qp<4, 1, 50> cartpole_qp(bool boxed) {
   rtoc::Rk4<CP> rk4(CP{}, 0.02);
   CP::State x(0, M_PI, 0, 0), xn;
   CP::Input u = CP::Input::Zero();
-  CP::StateJacobian A;
-  CP::InputJacobian B;
+  CP::StateJacobian A = CP::StateJacobian::Zero();
+  CP::InputJacobian B = CP::InputJacobian::Zero();
   rk4.step(x, u, xn, A, B);
   Qp<4, 1, 50> qp;
   set_weights<4, 1, 50>(qp, A, B, rtoc::Vec<double, 4>(10, 10, 1, 1), 0.1,
@@ -68,8 +68,8 @@ Qp<12, 4, 20> quadrotor_qp(bool boxed) {
   rtoc::Rk4<Quad> rk4(model, 0.05);
   Quad::State x = model.hover_state(), xn;
   Quad::Input u = model.hover_input();
-  rtoc::Rk4<Quad>::TangentJacobian A;
-  rtoc::Rk4<Quad>::TangentInputJacobian B;
+  rtoc::Rk4<Quad>::TangentJacobian A = rtoc::Rk4<Quad>::TangentJacobian::Zero();
+  rtoc::Rk4<Quad>::TangentInputJacobian B = rtoc::Rk4<Quad>::TangentInputJacobian::Zero();
   rk4.step_tangent(x, u, xn, A, B);
   Qp<12, 4, 20> qp;
   set_weights<12, 4, 20>(qp, A, B, rtoc::Vec<double, 12>::Ones(), 0.1,

@@ -137,8 +137,8 @@ void BM_TubeMpcStep_CartPole(benchmark::State& state) {
   using CP = rtoc::models::CartPole<double>;
   rtoc::Rk4<CP> rk(CP{}, 0.05);
   Eigen::Vector4d xu(0, M_PI, 0, 0), xn = Eigen::Vector4d::Zero();
-  Eigen::Matrix4d a;
-  Eigen::Vector4d b;
+  Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
+  Eigen::Vector4d b = Eigen::Vector4d::Zero();
   rk.step(xu, Eigen::Matrix<double, 1, 1>::Zero(), xn, a, b);
   const Eigen::Matrix4d q = Eigen::Vector4d(10, 10, 1, 1).asDiagonal();
   const Eigen::Matrix<double, 1, 1> r(0.1);
