@@ -12,6 +12,20 @@ function(rtoc_add_example name)
   endif()
 endfunction()
 
+# The plotting scripts run as tests on the examples' CSV output when Debian's python3 has
+# matplotlib (python3-matplotlib); host builds only.
+set(RTOC_PLOT_PYTHON "")
+if(RTOC_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
+  find_program(RTOC_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  if(RTOC_PYTHON3)
+    execute_process(COMMAND ${RTOC_PYTHON3} -c "import matplotlib" RESULT_VARIABLE rtoc_no_mpl
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(rtoc_no_mpl EQUAL 0)
+      set(RTOC_PLOT_PYTHON ${RTOC_PYTHON3})
+    endif()
+  endif()
+endif()
+
 # The main demo (scripts/demo): every layer on the cart-pole; against MuJoCo as well when
 # the optional adapter target exists.
 rtoc_add_example(example_cartpole cartpole/main.cpp)
@@ -21,22 +35,34 @@ if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
     RTOC_CARTPOLE_MJCF="${CMAKE_CURRENT_SOURCE_DIR}/cartpole/cartpole.xml")
 endif()
 if(RTOC_BUILD_TESTS)
-  if(CMAKE_CROSSCOMPILING)
-    set(rtoc_budget --budget-ms 0)
-  endif()
-  add_test(NAME example.cartpole COMMAND example_cartpole --short --out ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out ${rtoc_budget})
+  # --budget-ms 0: the tests assert outcomes, never wall-clock time (a preempted solve on a
+  # loaded machine must not turn into an LQR fallback and fail the run).
+  add_test(NAME example.cartpole
+           COMMAND example_cartpole --short --budget-ms 0 --out ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out)
   set_tests_properties(example.cartpole PROPERTIES LABELS example FIXTURES_SETUP cartpole_csv)
-  # The demo's plotting script on the CSV files just written (when matplotlib is there).
-  if(NOT CMAKE_CROSSCOMPILING)
-    find_program(RTOC_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
-    if(RTOC_PYTHON3)
-      execute_process(COMMAND ${RTOC_PYTHON3} -c "import matplotlib" RESULT_VARIABLE rtoc_no_mpl OUTPUT_QUIET ERROR_QUIET)
-      if(rtoc_no_mpl EQUAL 0)
-        add_test(NAME example.cartpole_plots
-          COMMAND ${RTOC_PYTHON3} ${PROJECT_SOURCE_DIR}/scripts/plot_cartpole.py ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out --no-gif)
-        set_tests_properties(example.cartpole_plots PROPERTIES LABELS example FIXTURES_REQUIRED cartpole_csv)
-      endif()
-    endif()
+  if(RTOC_PLOT_PYTHON)
+    add_test(NAME example.cartpole_plots
+      COMMAND ${RTOC_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/plot_cartpole.py ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out --no-gif)
+    set_tests_properties(example.cartpole_plots PROPERTIES LABELS example FIXTURES_REQUIRED cartpole_csv)
+  endif()
+endif()
+
+# The quadrotor full stack: NMPC setpoint and figure-eight, CBF obstacles, tube MPC under
+# wind; stages 1-2 against MuJoCo as well when the optional adapter target exists.
+rtoc_add_example(example_quadrotor quadrotor/main.cpp)
+if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
+  target_link_libraries(example_quadrotor PRIVATE rtoc::mujoco)
+  target_compile_definitions(example_quadrotor PRIVATE RTOC_HAVE_MUJOCO=1
+    RTOC_QUADROTOR_MJCF="${CMAKE_CURRENT_SOURCE_DIR}/quadrotor/quadrotor.xml")
+endif()
+if(RTOC_BUILD_TESTS)
+  add_test(NAME example.quadrotor
+           COMMAND example_quadrotor --short --budget-ms 0 --out ${CMAKE_CURRENT_BINARY_DIR}/quadrotor_out)
+  set_tests_properties(example.quadrotor PROPERTIES LABELS example FIXTURES_SETUP quadrotor_csv)
+  if(RTOC_PLOT_PYTHON)
+    add_test(NAME example.quadrotor_plots
+      COMMAND ${RTOC_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/plot_quadrotor.py ${CMAKE_CURRENT_BINARY_DIR}/quadrotor_out)
+    set_tests_properties(example.quadrotor_plots PROPERTIES LABELS example FIXTURES_REQUIRED quadrotor_csv)
   endif()
 endif()
 
@@ -70,17 +96,6 @@ rtoc_add_example(example_safety safety/main.cpp)
 if(RTOC_BUILD_TESTS)
   add_test(NAME example.safety COMMAND example_safety --states 20)
   set_tests_properties(example.safety PROPERTIES LABELS example)
-endif()
-
-rtoc_add_example(example_nmpc nmpc/main.cpp)
-if(RTOC_BUILD_TESTS)
-  # Under emulation (cross builds) wall-clock budgets are meaningless: disable them.
-  if(CMAKE_CROSSCOMPILING)
-    add_test(NAME example.nmpc COMMAND example_nmpc --budget-ms 0)
-  else()
-    add_test(NAME example.nmpc COMMAND example_nmpc)
-  endif()
-  set_tests_properties(example.nmpc PROPERTIES LABELS example)
 endif()
 
 rtoc_add_example(example_tube tube/main.cpp)
