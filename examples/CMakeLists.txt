@@ -26,45 +26,35 @@ if(RTOC_BUILD_TESTS AND NOT CMAKE_CROSSCOMPILING)
   endif()
 endif()
 
-# The main demo (scripts/demo): every layer on the cart-pole; against MuJoCo as well when
-# the optional adapter target exists.
-rtoc_add_example(example_cartpole cartpole/main.cpp)
-if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
-  target_link_libraries(example_cartpole PRIVATE rtoc::mujoco)
-  target_compile_definitions(example_cartpole PRIVATE RTOC_HAVE_MUJOCO=1
-    RTOC_CARTPOLE_MJCF="${CMAKE_CURRENT_SOURCE_DIR}/cartpole/cartpole.xml")
-endif()
-if(RTOC_BUILD_TESTS)
-  # --budget-ms 0: the tests assert outcomes, never wall-clock time (a preempted solve on a
-  # loaded machine must not turn into an LQR fallback and fail the run).
-  add_test(NAME example.cartpole
-           COMMAND example_cartpole --short --budget-ms 0 --out ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out)
-  set_tests_properties(example.cartpole PROPERTIES LABELS example FIXTURES_SETUP cartpole_csv)
-  if(RTOC_PLOT_PYTHON)
-    add_test(NAME example.cartpole_plots
-      COMMAND ${RTOC_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/plot_cartpole.py ${CMAKE_CURRENT_BINARY_DIR}/cartpole_out --no-gif)
-    set_tests_properties(example.cartpole_plots PROPERTIES LABELS example FIXTURES_REQUIRED cartpole_csv)
+# rtoc_add_demo(<name> <mjcf macro> <mjcf file>): a full-stack example (examples/<name>):
+# linked with MuJoCo when the optional adapter exists (the macro names the shipped MJCF),
+# run by ctest in its short mode, then its plotting script on the CSV files it wrote.
+# --budget-ms 0: the tests assert outcomes, never wall-clock time (a preempted solve on a
+# loaded machine must not turn into an LQR fallback and fail the run).
+function(rtoc_add_demo name mjcf_macro mjcf_file)
+  rtoc_add_example(example_${name} ${name}/main.cpp)
+  if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
+    target_link_libraries(example_${name} PRIVATE rtoc::mujoco)
+    target_compile_definitions(example_${name} PRIVATE RTOC_HAVE_MUJOCO=1
+      ${mjcf_macro}="${CMAKE_CURRENT_SOURCE_DIR}/${mjcf_file}")
   endif()
-endif()
+  if(RTOC_BUILD_TESTS)
+    set(out ${CMAKE_CURRENT_BINARY_DIR}/${name}_out)
+    add_test(NAME example.${name} COMMAND example_${name} --short --budget-ms 0 --out ${out})
+    set_tests_properties(example.${name} PROPERTIES LABELS example FIXTURES_SETUP ${name}_csv)
+    if(RTOC_PLOT_PYTHON)
+      add_test(NAME example.${name}_plots
+        COMMAND ${RTOC_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/plot_${name}.py ${out} --no-gif)
+      set_tests_properties(example.${name}_plots PROPERTIES LABELS example FIXTURES_REQUIRED ${name}_csv)
+    endif()
+  endif()
+endfunction()
 
+# The main demo (scripts/demo): every layer on the cart-pole.
+rtoc_add_demo(cartpole RTOC_CARTPOLE_MJCF cartpole/cartpole.xml)
 # The quadrotor full stack: NMPC setpoint and figure-eight, CBF obstacles, tube MPC under
-# wind; stages 1-2 against MuJoCo as well when the optional adapter target exists.
-rtoc_add_example(example_quadrotor quadrotor/main.cpp)
-if(TARGET rtoc::mujoco AND NOT RTOC_EXAMPLES_STATIC)
-  target_link_libraries(example_quadrotor PRIVATE rtoc::mujoco)
-  target_compile_definitions(example_quadrotor PRIVATE RTOC_HAVE_MUJOCO=1
-    RTOC_QUADROTOR_MJCF="${CMAKE_CURRENT_SOURCE_DIR}/quadrotor/quadrotor.xml")
-endif()
-if(RTOC_BUILD_TESTS)
-  add_test(NAME example.quadrotor
-           COMMAND example_quadrotor --short --budget-ms 0 --out ${CMAKE_CURRENT_BINARY_DIR}/quadrotor_out)
-  set_tests_properties(example.quadrotor PROPERTIES LABELS example FIXTURES_SETUP quadrotor_csv)
-  if(RTOC_PLOT_PYTHON)
-    add_test(NAME example.quadrotor_plots
-      COMMAND ${RTOC_PLOT_PYTHON} ${PROJECT_SOURCE_DIR}/scripts/plot_quadrotor.py ${CMAKE_CURRENT_BINARY_DIR}/quadrotor_out)
-    set_tests_properties(example.quadrotor_plots PROPERTIES LABELS example FIXTURES_REQUIRED quadrotor_csv)
-  endif()
-endif()
+# wind.
+rtoc_add_demo(quadrotor RTOC_QUADROTOR_MJCF quadrotor/quadrotor.xml)
 
 # The README's code examples, verbatim, so that they keep compiling and working.
 rtoc_add_example(example_readme readme/main.cpp)

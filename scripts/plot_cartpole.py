@@ -7,35 +7,14 @@ example_cartpole writes and renders PNGs (and a GIF of the swing-up) with matplo
 OUT_DIR defaults to CSV_DIR. Files that are missing (e.g. the MuJoCo runs of a build
 without MuJoCo) are skipped.
 """
-import csv
 import math
 import os
 import sys
 
-import matplotlib
-
-matplotlib.use("Agg")
+from plot_common import load, parse_dirs  # selects the Agg backend
 import matplotlib.pyplot as plt  # noqa: E402
 
 TRACK = 1.0  # |p| <= 1 m in the CBF stage
-
-
-def load(path):
-    if not os.path.exists(path):
-        return None
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    cols = {}
-    for key in rows[0].keys() if rows else []:
-        vals = []
-        for r in rows:
-            v = r[key]
-            try:
-                vals.append(float(v))
-            except ValueError:
-                vals.append(v if v != "" else math.nan)
-        cols[key] = vals
-    return cols
 
 
 def wrap(a):
@@ -187,13 +166,11 @@ def animate(d, out):
 
 
 def main(argv):
-    args = [a for a in argv[1:] if not a.startswith("--")]
-    if not args:
+    dirs = parse_dirs(argv)
+    if not dirs:
         print(__doc__)
         return 2
-    d = args[0]
-    out = args[1] if len(args) > 1 else d
-    os.makedirs(out, exist_ok=True)
+    d, out = dirs
     written = [plot_balance(d, out), plot_swingup(d, out), plot_cbf(d, out), plot_latency(d, out)]
     if "--no-gif" not in argv:
         written.append(animate(d, out))

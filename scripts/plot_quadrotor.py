@@ -16,37 +16,13 @@ that example_quadrotor writes and renders PNGs with matplotlib (Agg backend):
 OUT_DIR defaults to CSV_DIR. Missing files (e.g. the MuJoCo runs of a build without
 MuJoCo) are skipped; the exit code is 1 when no CSV file of the example is found.
 """
-import csv
 import math
 import os
 import sys
 
-import matplotlib
-
-matplotlib.use("Agg")
+from plot_common import load, parse_dirs  # selects the Agg backend
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-
-def load(path):
-    """Columns of a CSV file as lists (floats where possible), or None when missing/empty."""
-    if not os.path.exists(path):
-        return None
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
-        return None
-    cols = {}
-    for key in rows[0].keys():
-        vals = []
-        for r in rows:
-            v = r[key]
-            try:
-                vals.append(float(v))
-            except (TypeError, ValueError):
-                vals.append(v if v not in ("", None) else math.nan)
-        cols[key] = vals
-    return cols
 
 
 def select(c, key, value):
@@ -338,17 +314,15 @@ def plot_tube(data, out):
 
 
 def main(argv):
-    args = [a for a in argv[1:] if not a.startswith("--")]
-    if not args:
+    dirs = parse_dirs(argv)
+    if not dirs:
         print(__doc__)
         return 2
-    d = args[0]
-    out = args[1] if len(args) > 1 else d
+    d, out = dirs
     data = Data(d)
     if not data.any():
         print(f"no quadrotor CSV files found in {d}/", file=sys.stderr)
         return 1
-    os.makedirs(out, exist_ok=True)
     written = [plot_path3d(data, out), plot_attitude(data, out), plot_thrusts(data, out),
                plot_solve_times(data, out), plot_cbf(data, out), plot_tube(data, out)]
     n = sum(1 for w in written if w)

@@ -21,8 +21,6 @@
 // that ran passed.
 //
 //   example_cartpole [--out DIR] [--short] [--mjcf FILE] [--budget-ms MS]
-#include <sys/stat.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -45,6 +43,8 @@
 #include <rtoc/safety/barrier.hpp>
 #include <rtoc/safety/cbf_qp_filter.hpp>
 #include <rtoc/safety/control_affine.hpp>
+
+#include "../common/demo_report.hpp"
 #if RTOC_HAVE_MUJOCO
 #include <rtoc/ext/mujoco.hpp>
 #endif
@@ -54,7 +54,11 @@ namespace {
 using CartPole = rtoc::models::CartPole<double>;
 using State = CartPole::State;
 using U1 = CartPole::Input;
-using Clock = std::chrono::steady_clock;
+using rtoc_examples::Clock;
+using rtoc_examples::Csv;
+using rtoc_examples::progress;
+using rtoc_examples::Row;
+using rtoc_examples::strf;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kUMax = 10.0;       // actuator limit [N], every stage
 constexpr double kLqrPeriod = 0.01;  // LQR loop period [s]
@@ -62,54 +66,9 @@ constexpr double kMpcPeriod = 0.05;  // NMPC / plan interval [s]
 constexpr int kPlan = 80;            // plan length (4 s)
 constexpr int kHorizon = 20;         // NMPC horizon (1 s)
 
-struct Options {
-  std::string out = "cartpole_out";
-  bool short_mode = false;
-  std::string mjcf;
-  std::int64_t budget_ns = 20'000'000;
-};
-
 // ------------------------------------------------------------------ small utilities
 double wrap_to_pi(double a) { return std::remainder(a, 2 * kPi); }
 double upright_error(const State& x) { return std::abs(wrap_to_pi(x(1) - kPi)); }
-
-struct Csv {
-  std::FILE* f = nullptr;
-  Csv(const std::string& dir, const char* name, const char* header) {
-    f = std::fopen((dir + "/" + name).c_str(), "w");
-    if (f) std::fprintf(f, "%s\n", header);
-  }
-  ~Csv() {
-    if (f) std::fclose(f);
-  }
-  Csv(const Csv&) = delete;
-  Csv& operator=(const Csv&) = delete;
-};
-
-struct Row {  // one line of the summary table
-  std::string stage, result, iterations;
-  bool ran = true, pass = false;
-  rtoc::LatencyHistogram latency;
-};
-
-void progress(const char* what) {
-  std::printf("-- %s\n", what);
-  std::fflush(stdout);
-}
-
-std::string fmt(const char* f, double a, double b = 0, double c = 0, double d = 0) {
-  char buf[160];
-  std::snprintf(buf, sizeof buf, f, a, b, c, d);
-  return buf;
-}
-
-std::string fmt_ns(std::uint64_t ns) {
-  char buf[32];
-  if (ns < 10'000) std::snprintf(buf, sizeof buf, "%.2f us", double(ns) * 1e-3);
-  else if (ns < 10'000'000) std::snprintf(buf, sizeof buf, "%.1f us", double(ns) * 1e-3);
-  else std::snprintf(buf, sizeof buf, "%.1f ms", double(ns) * 1e-6);
-  return buf;
-}
 
 // ------------------------------------------------------------------ plants
 // rtoc's own model integrated by RK4 with 1 ms sub-steps, zero-order hold over a period.
@@ -233,8 +192,8 @@ Plan plan_swingup(int repeats, Row& row, const std::string& out) {
   const double err = std::abs(plan.xs.back()(1) - kPi);
   row.pass = plan.info.status == rtoc::Status::Success && err < 1e-2 && umax <= kUMax;
   row.result = std::string(rtoc::to_string(plan.info.status)) +
-               fmt(", |theta_N - pi| = %.1e, max|u| = %.2f N, cost %.3f", err, umax, plan.info.cost);
-  row.iterations = fmt("%.0f DDP", plan.info.iterations);
+               strf(", |theta_N - pi| = %.1e, max|u| = %.2f N, cost %.3f", err, umax, plan.info.cost);
+  row.iterations = strf("%d DDP", plan.info.iterations);
   Csv csv(out, "ddp_plan.csv", "t,p,theta,pdot,thetadot,u");
   for (int k = 0; k <= kPlan && csv.f; ++k) {
     const State& x = plan.xs[size_t(k)];
@@ -347,10 +306,10 @@ SwingResult swing_up(Plant& plant, const Plan& plan, const Lqr& lqr, std::int64_
 std::string swing_summary(const SwingResult& r) {
   if (!r.plant_ok) return "plant integration failed";
   if (!r.handed_over) return "never reached the top: no handover";
-  return fmt("handover at %.2f s, max lean %.3f rad, after %.0f s of LQR |theta - pi| = %.1e", r.handover_time,
+  return strf("handover at %.2f s, max lean %.3f rad, after %.0f s of LQR |theta - pi| = %.1e", r.handover_time,
              r.max_lean, r.hold, r.final_error) +
-         fmt(", p = %.3f m", r.final_p) +
-         fmt(", %.0f fallback ticks", double(r.fallback_ticks));
+         strf(", p = %.3f m", r.final_p) +
+         strf(", %ld fallback ticks", r.fallback_ticks);
 }
 
 // ------------------------------------------------------------------ 4. CBF track limits
@@ -423,44 +382,10 @@ CbfResult track_limits(int runs, Csv& csv, rtoc::LatencyHistogram& lat) {
   return r;
 }
 
-// ------------------------------------------------------------------ summary
-void print_table(const std::vector<Row>& rows) {
-  std::printf("\n%-30s %-4s %-12s %10s %10s %10s  %s\n", "stage", "ok", "iterations", "p50", "p99", "max", "result");
-  std::printf("%s\n", std::string(150, '-').c_str());
-  for (const Row& r : rows) {
-    if (!r.ran) {
-      std::printf("%-30s %-4s %-12s %10s %10s %10s  %s\n", r.stage.c_str(), "-", "", "", "", "", r.result.c_str());
-      continue;
-    }
-    const bool timed = r.latency.count() > 0;
-    std::printf("%-30s %-4s %-12s %10s %10s %10s  %s\n", r.stage.c_str(), r.pass ? "yes" : "NO",
-                r.iterations.c_str(), timed ? fmt_ns(r.latency.percentile(50)).c_str() : "",
-                timed ? fmt_ns(r.latency.percentile(99)).c_str() : "", timed ? fmt_ns(r.latency.max()).c_str() : "",
-                r.result.c_str());
-  }
-}
-
-Options parse(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const bool more = i + 1 < argc;
-    if (!std::strcmp(argv[i], "--out") && more) o.out = argv[++i];
-    else if (!std::strcmp(argv[i], "--short")) o.short_mode = true;
-    else if (!std::strcmp(argv[i], "--mjcf") && more) o.mjcf = argv[++i];
-    else if (!std::strcmp(argv[i], "--budget-ms") && more) o.budget_ns = std::int64_t(std::atof(argv[++i]) * 1e6);
-    else {
-      std::printf("usage: %s [--out DIR] [--short] [--mjcf FILE] [--budget-ms MS]\n", argv[0]);
-      std::exit(2);
-    }
-  }
-  return o;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  const Options opt = parse(argc, argv);
-  ::mkdir(opt.out.c_str(), 0755);
+  const rtoc_examples::DemoOptions opt = rtoc_examples::parse_demo_options(argc, argv, "cartpole_out");
   std::vector<Row> rows(5);
 
   // 1. LQR balance.
@@ -473,8 +398,8 @@ int main(int argc, char** argv) {
     Csv csv(opt.out, "lqr_balance.csv", "t,p,theta,pdot,thetadot,u");
     const BalanceResult b = balance(plant, lqr, kPi + 0.3, 5.0, csv, row.latency);
     row.pass = lqr.status == rtoc::Status::Success && b.ok;
-    row.iterations = fmt("%.0f DARE", lqr.iterations);
-    row.result = fmt("|theta - pi| <= 0.01 from t = %.2f s on (limit 2 s), final %.1e rad", b.settle_time, b.final_error);
+    row.iterations = strf("%d DARE", lqr.iterations);
+    row.result = strf("|theta - pi| <= 0.01 from t = %.2f s on (limit 2 s), final %.1e rad", b.settle_time, b.final_error);
   }
 
   // 2. Swing-up plan.
@@ -491,9 +416,9 @@ int main(int argc, char** argv) {
     Csv csv(opt.out, "nmpc_swingup.csv", "t,p,theta,pdot,thetadot,u,mode,fallback,solve_us");
     const SwingResult s = swing_up(plant, plan, lqr, opt.budget_ns, false, 3.0, csv, row.latency);
     row.pass = s.upright && s.fallback_ticks == 0;
-    row.iterations = fmt("QP %.1f/%.0f", s.mpc_ticks ? double(s.qp_iterations) / double(s.mpc_ticks) : 0.0,
+    row.iterations = strf("QP %.1f/%d", s.mpc_ticks ? double(s.qp_iterations) / double(s.mpc_ticks) : 0.0,
                          s.qp_iterations_max);
-    row.result = swing_summary(s) + fmt(", max |theta - plan| %.1e rad", s.max_track_error);
+    row.result = swing_summary(s) + strf(", max |theta - plan| %.1e rad", s.max_track_error);
   }
 
   // 4. CBF track limits.
@@ -506,8 +431,8 @@ int main(int argc, char** argv) {
     Csv csv(opt.out, "cbf_track.csv", "t,filtered,p,theta,pdot,thetadot,u_nom,u,filter_us");
     const CbfResult c = track_limits(runs, csv, row.latency);
     row.pass = c.min_h >= -1e-9 && c.not_success == 0;
-    row.iterations = fmt("QP max %.0f", c.qp_iterations_max);
-    row.result = fmt("min h = %.2e m over %.0f ticks, a CBF active on %.1f %%; unfiltered max|p| = %.2f m",
+    row.iterations = strf("QP max %d", c.qp_iterations_max);
+    row.result = strf("min h = %.2e m over %.0f ticks, a CBF active on %.1f %%; unfiltered max|p| = %.2f m",
                      c.min_h, double(c.ticks), 100.0 * double(c.intervened) / double(c.ticks), c.max_p_unfiltered);
   }
 
@@ -530,9 +455,9 @@ int main(int argc, char** argv) {
       Csv csv(opt.out, "mujoco_swingup.csv", "t,p,theta,pdot,thetadot,u,mode,fallback,solve_us");
       const SwingResult s = swing_up(plant, plan, lqr, opt.budget_ns, true, 5.0, csv, row.latency);
       row.pass = b.ok && s.upright;
-      row.iterations = fmt("QP %.1f/%.0f", s.mpc_ticks ? double(s.qp_iterations) / double(s.mpc_ticks) : 0.0,
+      row.iterations = strf("QP %.1f/%d", s.mpc_ticks ? double(s.qp_iterations) / double(s.mpc_ticks) : 0.0,
                            s.qp_iterations_max);
-      row.result = fmt("balance: settled at %.2f s; swing-up: ", b.settle_time) + swing_summary(s);
+      row.result = strf("balance: settled at %.2f s; swing-up: ", b.settle_time) + swing_summary(s);
     }
 #else
     progress("5/5 MuJoCo plant: skipped (built without MuJoCo; install libmujoco-dev and reconfigure)");
@@ -541,9 +466,8 @@ int main(int argc, char** argv) {
 #endif
   }
 
-  print_table(rows);
-  bool ok = true;
-  for (const Row& r : rows) ok = ok && (!r.ran || r.pass);
+  rtoc_examples::print_table(rows, 30);
+  const bool ok = rtoc_examples::all_passed(rows);
   std::printf("\nCSV in %s/; plots: scripts/plot_cartpole.py %s\ncart-pole demo: %s\n", opt.out.c_str(),
               opt.out.c_str(), ok ? "OK" : "FAILED");
   return ok ? 0 : 1;

@@ -114,6 +114,8 @@
 #include <rtoc/safety/control_affine.hpp>
 #include <rtoc/tube/sets.hpp>
 #include <rtoc/tube/tube_mpc.hpp>
+
+#include "../common/demo_report.hpp"
 #if RTOC_HAVE_MUJOCO
 #include <rtoc/ext/mujoco.hpp>
 #endif
@@ -130,7 +132,13 @@ using Chain = rtoc::FallbackChain<double, Manifold, 4>;
 using Gain = Eigen::Matrix<double, 4, 12>;
 using Affine = rtoc::ControlAffine<Quad>;
 using Filter = rtoc::CbfQpFilter<Affine, 1>;
-using Clock = std::chrono::steady_clock;
+using rtoc_examples::Clock;
+using rtoc_examples::Csv;
+using rtoc_examples::elapsed_ns;
+using rtoc_examples::progress;
+using rtoc_examples::Row;
+using rtoc_examples::strf;
+using Options = rtoc_examples::DemoOptions;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kN = 20;                // NMPC horizon (1 s)
@@ -140,60 +148,6 @@ constexpr double kEightPeriod = 8.0;  // figure-eight lap [s]
 constexpr double kFilterDt = 2e-3;    // CBF filter period [s] (500 Hz)
 constexpr double kLineEnd = 4.0;      // stage 3: the line runs from x = 0 to x = 4 at y0, z = 1
 const V3 kStart(0, 0, 1), kTarget(2, 1, 1.5);
-
-struct Options {
-  std::string out = "quadrotor_out";
-  bool short_mode = false;
-  std::string mjcf;
-  std::int64_t budget_ns = 20'000'000;
-};
-
-// ------------------------------------------------------------------ small utilities
-struct Csv {
-  std::FILE* f = nullptr;
-  Csv(const std::string& dir, const char* name, const char* header) {
-    f = std::fopen((dir + "/" + name).c_str(), "w");
-    if (f) std::fprintf(f, "%s\n", header);
-  }
-  ~Csv() {
-    if (f) std::fclose(f);
-  }
-  Csv(const Csv&) = delete;
-  Csv& operator=(const Csv&) = delete;
-};
-
-struct Row {  // one line of the summary table
-  std::string stage, result, iterations;
-  bool ran = true, pass = false;
-  rtoc::LatencyHistogram latency;
-};
-
-void progress(const char* what) {
-  std::printf("-- %s\n", what);
-  std::fflush(stdout);
-}
-
-#if defined(__GNUC__) || defined(__clang__)
-__attribute__((format(printf, 1, 2)))
-#endif
-std::string strf(const char* f, ...) {
-  char buf[512];
-  va_list args;
-  va_start(args, f);
-  std::vsnprintf(buf, sizeof buf, f, args);
-  va_end(args);
-  return buf;
-}
-
-std::string fmt_ns(std::uint64_t ns) {
-  if (ns < 10'000) return strf("%.2f us", double(ns) * 1e-3);
-  if (ns < 10'000'000) return strf("%.1f us", double(ns) * 1e-3);
-  return strf("%.1f ms", double(ns) * 1e-6);
-}
-
-std::int64_t elapsed_ns(Clock::time_point t0) {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - t0).count();
-}
 
 // Roll, pitch, yaw (Z-Y-X Euler angles) of the body->world quaternion (w, x, y, z).
 V3 rpy(const State& x) {
@@ -834,40 +788,6 @@ TubeResult tube_stage(int runs, double seconds, const std::string& out, rtoc::La
 }
 
 // ------------------------------------------------------------------ summary
-void print_table(const std::vector<Row>& rows) {
-  std::printf("\n%-34s %-4s %-12s %10s %10s %10s  %s\n", "stage", "ok", "iterations", "p50", "p99", "max", "result");
-  std::printf("%s\n", std::string(160, '-').c_str());
-  for (const Row& r : rows) {
-    if (!r.ran) {
-      std::printf("%-34s %-4s %-12s %10s %10s %10s  %s\n", r.stage.c_str(), "-", "", "", "", "", r.result.c_str());
-      continue;
-    }
-    const bool timed = r.latency.count() > 0;
-    std::printf("%-34s %-4s %-12s %10s %10s %10s  %s\n", r.stage.c_str(), r.pass ? "yes" : "NO", r.iterations.c_str(),
-                timed ? fmt_ns(r.latency.percentile(50)).c_str() : "",
-                timed ? fmt_ns(r.latency.percentile(99)).c_str() : "", timed ? fmt_ns(r.latency.max()).c_str() : "",
-                r.result.c_str());
-  }
-  std::printf("(latency: NMPC feedback (QP) for 1, 2, 3b and 5; one CbfQpFilter::filter() call for 3a; one "
-              "TubeMpc::step() for 4)\n");
-}
-
-Options parse(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const bool more = i + 1 < argc;
-    if (!std::strcmp(argv[i], "--out") && more) o.out = argv[++i];
-    else if (!std::strcmp(argv[i], "--short")) o.short_mode = true;
-    else if (!std::strcmp(argv[i], "--mjcf") && more) o.mjcf = argv[++i];
-    else if (!std::strcmp(argv[i], "--budget-ms") && more) o.budget_ns = std::int64_t(std::atof(argv[++i]) * 1e6);
-    else {
-      std::printf("usage: %s [--out DIR] [--short] [--mjcf FILE] [--budget-ms MS]\n", argv[0]);
-      std::exit(2);
-    }
-  }
-  return o;
-}
-
 std::string flight_summary(const FlightResult& f, int phase) {
   if (!f.plant_ok) return "plant integration failed";
   if (phase == 0)
@@ -879,8 +799,7 @@ std::string flight_summary(const FlightResult& f, int phase) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const Options opt = parse(argc, argv);
-  ::mkdir(opt.out.c_str(), 0755);
+  const Options opt = rtoc_examples::parse_demo_options(argc, argv, "quadrotor_out");
   std::vector<Row> rows(7);
   const auto lqr = hover_lqr(kDt);
   if (lqr.status != rtoc::Status::Success) {
@@ -1004,9 +923,10 @@ int main(int argc, char** argv) {
   rows[5].result = rows[6].result = "skipped: built without MuJoCo";
 #endif
 
-  print_table(rows);
-  bool ok = true;
-  for (const Row& r : rows) ok = ok && (!r.ran || r.pass);
+  rtoc_examples::print_table(rows, 34,
+                             "(latency: NMPC feedback (QP) for 1, 2, 3b and 5; one CbfQpFilter::filter() call for "
+                             "3a; one TubeMpc::step() for 4)");
+  const bool ok = rtoc_examples::all_passed(rows);
   std::printf("\nCSV in %s/; plots: scripts/plot_quadrotor.py %s\nquadrotor demo: %s\n", opt.out.c_str(),
               opt.out.c_str(), ok ? "OK" : "FAILED");
   return ok ? 0 : 1;
