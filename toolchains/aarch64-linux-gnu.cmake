@@ -36,9 +36,13 @@ set(CMAKE_LIBRARY_ARCHITECTURE ${RTOC_AARCH64_TRIPLE})
 
 find_program(RTOC_QEMU_AARCH64 qemu-aarch64)
 if(RTOC_QEMU_AARCH64)
-  # -L: the cross C library's root (the target's dynamic loader and libc); -E: target
-  # libraries installed through Debian multiarch (libbenchmark-dev:arm64) live in
-  # /usr/lib/<triple>, outside that root.
-  set(CMAKE_CROSSCOMPILING_EMULATOR ${RTOC_QEMU_AARCH64} -L /usr/${RTOC_AARCH64_TRIPLE}
-      -E LD_LIBRARY_PATH=/usr/lib/${RTOC_AARCH64_TRIPLE})
+  # -L: the cross C library's root (the target's dynamic loader and libc).
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${RTOC_QEMU_AARCH64} -L /usr/${RTOC_AARCH64_TRIPLE})
+  # RTOC_AARCH64_MULTIARCH_LIBS (preset aarch64-bench): target libraries installed through
+  # Debian multiarch (libbenchmark-dev:arm64) live in /usr/lib/<triple>, outside that root.
+  # Only then: that directory also holds the multiarch libc6:arm64, which must not replace
+  # the cross root's C library for the other binaries.
+  if(RTOC_AARCH64_MULTIARCH_LIBS)
+    list(APPEND CMAKE_CROSSCOMPILING_EMULATOR -E LD_LIBRARY_PATH=/usr/lib/${RTOC_AARCH64_TRIPLE})
+  endif()
 endif()
