@@ -38,6 +38,9 @@ function(rtoc_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE rtoc_test_support)
   rtoc_strict_warnings(${name})
+  if(CMAKE_CROSSCOMPILING)
+    target_compile_definitions(${name} PRIVATE RTOC_TEST_EMULATED=1)  # run under qemu-user
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS unit)
 endfunction()

@@ -129,6 +129,11 @@ TEST(Realtime, OutOfRangeArgumentsAreInvalidInput) {
 // In a child process without privileges (uid nobody when run as root, RLIMIT_RTPRIO
 // and RLIMIT_MEMLOCK at 0), the requests must be refused as PermissionDenied.
 TEST(Realtime, UnprivilegedRequestsArePermissionDenied) {
+#if defined(RTOC_TEST_EMULATED)
+  // fork() inside qemu-user can deadlock in the emulator's own threads (seen as a hang of
+  // this test under qemu-aarch64); the helpers' Status mapping is the same code on the host.
+  GTEST_SKIP() << "fork() under qemu-user emulation";
+#endif
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
