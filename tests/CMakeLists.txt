@@ -118,3 +118,9 @@ if(NOT CMAKE_CROSSCOMPILING)
   # The three consumers share nothing but the sources; the installed-tree ones
   # each install into their own prefix, so they may run in parallel.
 endif()
+
+# libFuzzer targets with invariant checks (tests/fuzz, docs/robustness.md): clang only, off by default.
+option(RTOC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz and their ctests (label fuzz; clang only)" OFF)
+if(RTOC_BUILD_FUZZERS AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_subdirectory(fuzz)
+endif()

@@ -159,6 +159,11 @@ TEST(DenseQpSettings, DefaultsValidate) {
   s = {};
   s.primal_tolerance = -1;
   EXPECT_EQ(s.validate(), Status::InvalidInput);
+  // Below 16 eps the feasibility test would see the rounding of n'z (documented range).
+  s.primal_tolerance = 8 * std::numeric_limits<double>::epsilon();
+  EXPECT_EQ(s.validate(), Status::InvalidInput);
+  s.primal_tolerance = 16 * std::numeric_limits<double>::epsilon();
+  EXPECT_EQ(s.validate(), Status::Success);
   s = {};
   s.dependency_tolerance = kNaN;
   EXPECT_EQ(s.validate(), Status::InvalidInput);

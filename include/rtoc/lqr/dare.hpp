@@ -335,6 +335,28 @@ class DareSolver {
     return best;
   }
 
+  // Frobenius norm of x / max|x| times max|x|: the scaled P and residual are
+  // ~ max|Q| / sigma, far below 1e-154 when Q is negligible next to R, where
+  // norm() = sqrt(squaredNorm()) underflows to 0. NaN for a NaN entry.
+  template <typename D>
+  static Scalar frobenius(const Eigen::MatrixBase<D>& x) noexcept {
+    Scalar big(0);
+    for (Index j = 0; j < x.cols(); ++j)
+      for (Index i = 0; i < x.rows(); ++i) {
+        const Scalar a = std::abs(x.coeff(i, j));
+        if (std::isnan(a)) return a;
+        big = std::max(big, a);
+      }
+    if (!(big > Scalar(0)) || !std::isfinite(big)) return big;
+    Scalar ss(0);
+    for (Index j = 0; j < x.cols(); ++j)
+      for (Index i = 0; i < x.rows(); ++i) {
+        const Scalar v = x.coeff(i, j) / big;
+        ss += v * v;
+      }
+    return big * std::sqrt(ss);
+  }
+
   const Result& fail(Status st) {
     result_.status = st;
     return result_;
@@ -397,7 +419,8 @@ class DareSolver {
   }
 
   RTOC_LQR_NOINLINE Status finish(const StateMat& a, const InputMat& b) {
-    if (!all_finite(p_)) return Status::NumericalFailure;
+    // The returned P = sigma p_ must be finite too (weights near DBL_MAX overflow it).
+    if (!all_finite(p_) || !all_finite(scale_ * p_)) return Status::NumericalFailure;
     symmetrize(p_);
     const Status st = compute_gain(a, b);
     if (st != Status::Success) return st;
@@ -406,8 +429,8 @@ class DareSolver {
     pn_ = q_ - p_;
     mul_add(pn_, a.transpose(), tmp_nn_);
     mul_sub(pn_, gm_.transpose(), k_);
-    const Scalar pnorm = scale_ * p_.norm();
-    residual_ = scale_ * pn_.norm() / std::max(Scalar(1), pnorm);
+    const Scalar pnorm = scale_ * frobenius(p_);
+    residual_ = scale_ * frobenius(pn_) / std::max(Scalar(1), pnorm);
     if (!std::isfinite(residual_)) return Status::NumericalFailure;
     rho_ = std::numeric_limits<Scalar>::quiet_NaN();
     if (settings_.verify_stability) {

@@ -35,6 +35,14 @@
 /// as in GI's Step 2(b). Duplicated or parallel rows therefore do not break the
 /// factorisation, and contradictory ones are reported as Infeasible.
 ///
+/// Row scaling: the solver works with each general row divided by a power of two,
+/// `s_i = 2^e`, `e = ilogb(max_j |c_ij|)` (at least `-max_exponent / 2`), and its bounds
+/// divided by the same `s_i`. The division is exact, so for rows without overflow or
+/// underflow every iterate is the one of the unscaled rows; it keeps `|c_i|_2`, `c_i'z`
+/// and `|J' c_i|^2` finite for rows with entries up to the largest double, whose
+/// overflow would otherwise hide a violated row from the constraint selection or
+/// misreport its linear dependence. Multipliers are reported for the unscaled rows.
+///
 /// Warm start (default on, `DenseQpSettings::warm_start`): the active set of the
 /// last successful solve is factorised directly (no steps), the equality-constrained
 /// minimiser `x = x0 + J1 R u`, `u = (R'R)^{-1}(b - N' x0)`, `x0 = -H^{-1} g`, is
@@ -66,8 +74,10 @@ struct DenseQpSettings {
   /// Cap on active-set changes (adds + drops) per solve, >= 1. GI needs at most
   /// a few per active constraint; the cap bounds the worst-case work.
   int max_iterations = 500;
-  /// Relative feasibility tolerance (> 0, < 1): constraint `n'z >= b` counts as
-  /// violated when `n'z - b < -tol * max(1, |b|, |n|_2 |z|_inf)`.
+  /// Relative feasibility tolerance, in [16 eps, 1): constraint `n'z >= b` counts as
+  /// violated when `n'z - b < -tol * max(1, |b|, |n|_2 |z|_inf)`. Below 16 eps the test
+  /// would see the rounding of `n'z` itself (a consistent redundant equality would read
+  /// as violated and the problem as Infeasible), so such values are InvalidInput.
   Scalar primal_tolerance = Scalar(1e3) * std::numeric_limits<Scalar>::epsilon();
   /// Relative linear-dependence tolerance (> 0, < 1): a normal with
   /// `|J2' n| <= tol |J' n|` is treated as dependent on the active normals.
@@ -78,7 +88,8 @@ struct DenseQpSettings {
   /// \brief Success, or InvalidInput when a field is out of its range.
   Status validate() const noexcept {
     if (max_iterations < 1) return Status::InvalidInput;
-    if (!(primal_tolerance > Scalar(0) && primal_tolerance < Scalar(1))) return Status::InvalidInput;
+    if (!(primal_tolerance >= Scalar(16) * std::numeric_limits<Scalar>::epsilon() && primal_tolerance < Scalar(1)))
+      return Status::InvalidInput;
     if (!(dependency_tolerance > Scalar(0) && dependency_tolerance < Scalar(1)))
       return Status::InvalidInput;
     return Status::Success;
@@ -146,9 +157,12 @@ class DenseQp {
         tmp_(nv),
         sol_(nv),
         w_(nv),
+        nrm_(nv),
         y_(nc),
         cx_(nc),
         row_norm_(nc),
+        row_scale_(nc),
+        row_inv_scale_(nc),
         act_idx_(nv),
         act_side_(nv),
         warm_idx_(nv),
@@ -173,6 +187,9 @@ class DenseQp {
     y_.setZero();
     cx_.setZero();
     row_norm_.setZero();
+    row_scale_.setOnes();
+    row_inv_scale_.setOnes();
+    nrm_.setZero();
     act_idx_.setZero();
     act_side_.setZero();
     warm_idx_.setZero();
@@ -217,9 +234,12 @@ class DenseQp {
   /// \param[in] zlb variable lower bounds (nv), -inf allowed
   /// \param[in] zub variable upper bounds (nv), +inf allowed, zlb <= zub
   /// \return info with status Success; Infeasible (constraints inconsistent, GI
-  ///         Step 2(a)); MaxIterations; InvalidInput (NaN/Inf data, lb > ub,
+  ///         Step 2(a), or a binding bound beyond DBL_MAX times its row's scale);
+  ///         MaxIterations; InvalidInput (NaN/Inf data, lb > ub,
   ///         lb = +inf or ub = -inf, bad settings, no Hessian set);
-  ///         NotPositiveDefinite (last set_hessian failed). On any status but
+  ///         NotPositiveDefinite (last set_hessian failed); NumericalFailure (an
+  ///         iterate, step or multiplier overflows, or the active constraints cannot be
+  ///         met to the primal tolerance). On any status but
   ///         Success the previous solution and multipliers are kept.
   const Info& solve(const VarVec& g, const ConMat& c, const ConVec& lb, const ConVec& ub,
                     const VarVec& zlb, const VarVec& zub) {
@@ -231,10 +251,32 @@ class DenseQp {
       return fail(Status::InvalidInput, 0);
 
     constexpr Scalar inf = std::numeric_limits<Scalar>::infinity();
+    scaled_rows_ = false;
     for (Index i = 0; i < m_; ++i) {
-      row_norm_(i) = c.row(i).norm();
+      // Power-of-two row scale (file comment), exact. Rows whose squared norm is within
+      // [2^(min_exponent/2), 2^(max_exponent/2)] keep s_i = 1 (nothing in the tests
+      // below can overflow for them), so typical problems take the unscaled code paths.
+      const Scalar sn = c.row(i).squaredNorm();
+      if (sn >= kSafeLow && sn <= kSafeHigh) {
+        row_scale_(i) = row_inv_scale_(i) = Scalar(1);
+        row_norm_(i) = std::sqrt(sn);
+      } else {
+        Scalar big(0);
+        for (Index j = 0; j < n_; ++j) big = std::max(big, Scalar(std::abs(c(i, j))));
+        const int e = big > Scalar(0)
+                          ? std::max(-std::numeric_limits<Scalar>::max_exponent / 2, int(std::ilogb(big)))
+                          : 0;
+        row_scale_(i) = std::ldexp(Scalar(1), e);
+        row_inv_scale_(i) = std::ldexp(Scalar(1), -e);  // exact: b * (1/s) == b / s
+        row_norm_(i) = (c.row(i) * row_inv_scale_(i)).norm();  // of the scaled row
+        scaled_rows_ = scaled_rows_ || e != 0;
+      }
       // A zero row is the constant 0: feasible iff lb <= 0 <= ub.
       if (!(row_norm_(i) > Scalar(0)) && (lb(i) > Scalar(0) || ub(i) < Scalar(0)))
+        return fail(Status::Infeasible, 0);
+      // A binding side whose scaled bound overflows (|b| > DBL_MAX s_i; the row's entries
+      // are below 2 s_i) is met only by |z| > DBL_MAX / (2 nv): no representable point.
+      if (lb(i) * row_inv_scale_(i) == inf || ub(i) * row_inv_scale_(i) == -inf)
         return fail(Status::Infeasible, 0);
     }
 
@@ -253,30 +295,54 @@ class DenseQp {
       if (st != Status::Success) return fail(st, 0);
     }
 
-    int iter = 0;
+    int iter = 0, refinements = 0;
     const Scalar ptol = settings_.primal_tolerance;
     const Scalar dtol2 = settings_.dependency_tolerance * settings_.dependency_tolerance;
+    // Refinement onto the active constraints (refine_active) matters only when the
+    // rounding of the path from x0 to x, ~ 64 eps |n| reach with reach = the largest of
+    // |x0| and the steps |t z| taken, can reach the primal tolerance, which is at least
+    // ptol |n| |x|: when reach > ptol / (64 eps) |x|. Otherwise (the common case: x0 and the
+    // steps of the size of x) the iterate meets its active constraints to rounding already.
+    Scalar reach = n_ ? std::max(x0_.cwiseAbs().maxCoeff(), x_.cwiseAbs().maxCoeff()) : Scalar(0);
+    const Scalar refine_ratio = ptol / (Scalar(64) * std::numeric_limits<Scalar>::epsilon());
     for (;;) {
+      const bool refine = q_ > 0 && !(reach <= refine_ratio * x_.cwiseAbs().maxCoeff());
+      if (refine) refine_active(c, lb, ub, zlb, zub);
       // ---- Step 1: choose the most violated constraint (scaled by |n|). ----
-      cx_.noalias() = c * x_;
+      // Rows in their scaled form (file comment): value, bounds and the "1" of the
+      // tolerance divided by s_i, which is the unscaled test divided by s_i exactly.
+      if (scaled_rows_) {
+        for (Index i = 0; i < m_; ++i) cx_(i) = normal_dot(c, i, x_);
+      } else if constexpr (NC != 0) {
+        cx_.noalias() = c * x_;
+      }
       const Scalar xinf = x_.size() ? x_.cwiseAbs().maxCoeff() : Scalar(0);
       Index p = -1;
       int side_p = 0;
       Scalar worst(0);
       for (Index i = 0; i < m_; ++i) {
-        if (flag_(i) != 0 || !(row_norm_(i) > Scalar(0))) continue;
-        const Scalar scale = std::max(Scalar(1), row_norm_(i) * xinf);
+        if (flag_(i) != 0 || !(row_norm_(i) > Scalar(0)) || !(lb(i) > -inf || ub(i) < inf)) continue;
+        // c_i'x / s_i overflows (inf - inf) only for |x| near DBL_MAX: nothing can be decided.
+        if (std::isnan(cx_(i))) return fail(Status::NumericalFailure, iter);
+        // ptol max(1/s, |n| |x|) with ptol applied first: |n| |x| alone may overflow.
+        const Scalar inv = row_inv_scale_(i);
+        // Capped at the largest double: ptol |n| |x| may overflow for an unscaled row with
+        // |n| > 1 / ptol and |x| near DBL_MAX, and an infinite tolerance would accept a
+        // value c'x that overflowed to inf.
+        const Scalar tol = std::min(std::max(ptol * inv, ptol * row_norm_(i) * xinf), kMaxFinite);
         if (lb(i) > -inf) {
-          const Scalar s = cx_(i) - lb(i);
-          if (s < -ptol * std::max(scale, std::abs(lb(i))) && -s / row_norm_(i) > worst) {
+          const Scalar lbs = lb(i) * inv;
+          const Scalar s = cx_(i) - lbs;
+          if (s < -std::max(tol, ptol * std::abs(lbs)) && -s / row_norm_(i) > worst) {
             worst = -s / row_norm_(i);
             p = i;
             side_p = 1;
           }
         }
         if (ub(i) < inf) {
-          const Scalar s = ub(i) - cx_(i);
-          if (s < -ptol * std::max(scale, std::abs(ub(i))) && -s / row_norm_(i) > worst) {
+          const Scalar ubs = ub(i) * inv;
+          const Scalar s = ubs - cx_(i);
+          if (s < -std::max(tol, ptol * std::abs(ubs)) && -s / row_norm_(i) > worst) {
             worst = -s / row_norm_(i);
             p = i;
             side_p = -1;
@@ -303,7 +369,16 @@ class DenseQp {
           }
         }
       }
-      if (p < 0) break;  // primal feasible and dual feasible: optimal
+      if (p < 0) {
+        // Primal and dual feasible: optimal, once the active constraints hold to the same
+        // tolerance (they are not part of the selection above). Each pass through the loop
+        // refines x onto them; when a few passes do not suffice (|H^{-1} g| beyond ~1e60
+        // |x|), the iterate is too inaccurate to report.
+        if (active_within_tolerance(c, lb, ub, zlb, zub)) break;
+        if (++refinements > kMaxRefinements) return fail(Status::NumericalFailure, iter);
+        refine_active(c, lb, ub, zlb, zub);  // then select again from the refined point
+        continue;
+      }
 
       // ---- Step 2: move towards satisfying constraint p. ----
       Scalar u_plus(0);
@@ -313,9 +388,8 @@ class DenseQp {
         ++iter;
         compute_d(c, p, side_p);
         const Index q = q_;
-        const Scalar d1n2 = d_.head(q).squaredNorm();
         const Scalar d2n2 = d_.tail(n_ - q).squaredNorm();
-        const bool dependent = !(d2n2 > dtol2 * (d1n2 + d2n2));
+        const bool dependent = is_dependent(dtol2);
         if (!dependent) z_.noalias() = j_.rightCols(n_ - q) * d_.tail(n_ - q);
         if (q > 0) {
           rdir_.head(q) = d_.head(q);
@@ -328,6 +402,9 @@ class DenseQp {
           if (act_side_(k) == 0) continue;  // equalities have free multipliers
           if (rdir_(k) > Scalar(0)) {
             const Scalar ratio = u_(k) / rdir_(k);
+            // A multiplier near DBL_MAX over a small r_j overflows: not a usable step, and
+            // an infinite t1 would read as GI's infeasibility proof below.
+            if (!(ratio < inf)) return fail(Status::NumericalFailure, iter);
             if (ratio < t1) {
               t1 = ratio;
               l = k;
@@ -340,6 +417,9 @@ class DenseQp {
           const Scalar sp = side_p * normal_dot(c, p, x_) - bp;
           t2 = -sp / d2n2;
           if (!(t2 >= Scalar(0))) t2 = Scalar(0);  // already satisfied after partial steps
+          // An infinite full step is an overflow (the multiplier it adds exceeds the largest
+          // double, e.g. H ~ DBL_MAX), not GI's infeasibility proof, which needs dependence.
+          if (t2 == inf) return fail(Status::NumericalFailure, iter);
         }
         if (t1 == inf && t2 == inf) return fail(Status::Infeasible, iter);
         if (t2 == inf) {  // dual step only
@@ -350,6 +430,7 @@ class DenseQp {
         }
         const Scalar t = std::min(t1, t2);
         x_.noalias() += t * z_;
+        reach = std::max(reach, t * z_.cwiseAbs().maxCoeff());
         if (q > 0) u_.head(q).noalias() -= t * rdir_.head(q);
         u_plus += t;
         if (t2 <= t1) {
@@ -362,6 +443,13 @@ class DenseQp {
     }
 
     // ---- Optimal: store solution, multipliers and KKT residuals. ----
+    // Finite data can still give a non-finite result when it overflows: x = -H^{-1} g for
+    // a tiny H, or the multipliers of an active set started without a step (H ~ DBL_MAX).
+    if (!all_finite(x_)) return fail(Status::NumericalFailure, iter);
+    for (Index k = 0; k < q_; ++k) {
+      const Index i = act_idx_(k);
+      if (!std::isfinite(i < m_ ? u_(k) * row_inv_scale_(i) : u_(k))) return fail(Status::NumericalFailure, iter);
+    }
     sol_ = x_;
     y_.setZero();
     w_.setZero();
@@ -369,7 +457,7 @@ class DenseQp {
       const Index i = act_idx_(k);
       const Scalar sgn = act_side_(k) == -1 ? Scalar(-1) : Scalar(1);
       if (i < m_)
-        y_(i) = -sgn * u_(k);
+        y_(i) = -sgn * u_(k) * row_inv_scale_(i);  // u_ belongs to the scaled row
       else
         w_(i - m_) = -sgn * u_(k);
     }
@@ -421,32 +509,61 @@ class DenseQp {
     return info_;
   }
 
-  /// Bound b of the one-sided constraint n'z >= b (side +1: lower, -1: upper, 0: equality).
+  /// Bound b of the one-sided constraint n'z >= b (side +1: lower, -1: upper, 0: equality);
+  /// for a general row, of the scaled row (divided by row_scale_).
   Scalar bound_of(Index p, int side, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
                   const VarVec& zub) const {
-    if (p < m_) return side == -1 ? -ub(p) : lb(p);
+    if (p < m_) return (side == -1 ? -ub(p) : lb(p)) * row_inv_scale_(p);
     return side == -1 ? -zub(p - m_) : zlb(p - m_);
   }
 
-  /// c_p' x (unsigned row p; box rows are unit vectors).
+  /// c_p' x / s_p (unsigned scaled row p; box rows are unit vectors).
   template <typename V>
   Scalar normal_dot(const ConMat& c, Index p, const V& x) const {
     if constexpr (NC != 0) {
-      if (p < m_) return Scalar(c.row(p).dot(x));
+      if (p < m_) {
+        if (row_scale_(p) == Scalar(1)) return Scalar(c.row(p).dot(x));
+        return Scalar((c.row(p) * row_inv_scale_(p)).dot(x));
+      }
     }
     return Scalar(x(p - m_));
   }
 
-  /// d = J' n_p with n_p = sign * row p.
+  /// d = J' n_p with n_p = sign * scaled row p.
   void compute_d(const ConMat& c, Index p, int side) {
     const Scalar sgn = side == -1 ? Scalar(-1) : Scalar(1);
     if constexpr (NC != 0) {
       if (p < m_) {
-        d_.noalias() = sgn * (j_.transpose() * c.row(p).transpose());
+        if (row_scale_(p) == Scalar(1)) {
+          d_.noalias() = sgn * (j_.transpose() * c.row(p).transpose());
+        } else {
+          nrm_ = c.row(p).transpose() * row_inv_scale_(p);
+          d_.noalias() = sgn * (j_.transpose() * nrm_);
+        }
         return;
       }
     }
     d_ = sgn * j_.row(p - m_).transpose();
+  }
+
+  /// Givens rotation with cs a + sn b = h, -sn a + cs b = 0, h = hypot(a, b). When both
+  /// |a|, |b| are below DBL_MIN / eps, hypot is rounded on the subnormal grid and a / h,
+  /// b / h would not be a rotation (cs^2 + sn^2 off by up to 1e-3, which scales the
+  /// columns of J and costs the solution its accuracy); they are then formed from a and b
+  /// multiplied by 2^-ilogb(max(|a|, |b|)) (exact).
+  static void givens(Scalar a, Scalar b, Scalar& cs, Scalar& sn, Scalar& h) {
+    const Scalar m = std::max(std::abs(a), std::abs(b));
+    if (m >= std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon()) {
+      h = std::hypot(a, b);
+      cs = a / h;
+      sn = b / h;
+      return;
+    }
+    const int e = int(std::ilogb(m));
+    const Scalar as = std::ldexp(a, -e), bs = std::ldexp(b, -e), hs = std::hypot(as, bs);
+    cs = as / hs;
+    sn = bs / hs;
+    h = std::ldexp(hs, e);
   }
 
   /// Append constraint p (d_ = J' n_p must be current) to the factorisation:
@@ -456,8 +573,8 @@ class DenseQp {
     for (Index j = n_ - 1; j > q; --j) {
       const Scalar a = d_(j - 1), b = d_(j);
       if (b == Scalar(0)) continue;
-      const Scalar h = std::hypot(a, b);
-      const Scalar cs = a / h, sn = b / h;
+      Scalar cs, sn, h;
+      givens(a, b, cs, sn, h);
       d_(j - 1) = h;
       d_(j) = Scalar(0);
       for (Index k = 0; k < n_; ++k) {
@@ -489,8 +606,8 @@ class DenseQp {
     for (Index k = l; k < q - 1; ++k) {
       const Scalar a = r_(k, k), b = r_(k + 1, k);
       if (b == Scalar(0)) continue;
-      const Scalar h = std::hypot(a, b);
-      const Scalar cs = a / h, sn = b / h;
+      Scalar cs, sn, h;
+      givens(a, b, cs, sn, h);
       r_(k, k) = h;
       r_(k + 1, k) = Scalar(0);
       for (Index col = k + 1; col < q - 1; ++col) {
@@ -508,13 +625,69 @@ class DenseQp {
     --q_;
   }
 
+  /// Pull x back onto the active constraints: x += J1 R^{-T} r with r_k = b_k - n_k'x
+  /// (J1'N = R, so every active n_k'x = b_k again, up to rounding at the scale of x). The
+  /// steps from the unconstrained minimiser -H^{-1} g meet the active constraints only to
+  /// eps |H^{-1} g|, which can be far above eps |x| (H = 1e-3, g = -10: |H^{-1} g| = 1e4
+  /// for |x| = 3), enough to make a consistent dependent row look violated (a false
+  /// Infeasible) or to leave an active bound outside the primal tolerance.
+  void refine_active(const ConMat& c, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
+                     const VarVec& zub) {
+    const Index q = q_;
+    if (q == 0) return;
+    for (Index k = 0; k < q; ++k) {
+      const Index p = act_idx_(k);
+      const int side = act_side_(k);
+      const Scalar sgn = side == -1 ? Scalar(-1) : Scalar(1);
+      tmp_(k) = bound_of(p, side, lb, ub, zlb, zub) - sgn * normal_dot(c, p, x_);
+    }
+    r_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().transpose().solveInPlace(tmp_.head(q));
+    x_.noalias() += j_.leftCols(q) * tmp_.head(q);
+  }
+
+  /// True when every active constraint holds with equality, |n_k'x - b_k| within the
+  /// primal tolerance of the Step-1 selection (NaN: false).
+  bool active_within_tolerance(const ConMat& c, const ConVec& lb, const ConVec& ub, const VarVec& zlb,
+                               const VarVec& zub) const {
+    const Scalar ptol = settings_.primal_tolerance;
+    const Scalar xinf = x_.size() ? x_.cwiseAbs().maxCoeff() : Scalar(0);
+    for (Index k = 0; k < q_; ++k) {
+      const Index p = act_idx_(k);
+      const int side = act_side_(k);
+      const Scalar sgn = side == -1 ? Scalar(-1) : Scalar(1);
+      const Scalar b = bound_of(p, side, lb, ub, zlb, zub);
+      const Scalar r = b - sgn * normal_dot(c, p, x_);  // > 0: violated
+      const Scalar tol = std::min(
+          p < m_ ? std::max({ptol * row_inv_scale_(p), ptol * row_norm_(p) * xinf, ptol * std::abs(b)})
+                 : ptol * std::max({Scalar(1), xinf, Scalar(std::abs(b))}),
+          kMaxFinite);  // capped as in Step 1
+      if (!(std::abs(r) <= tol)) return false;  // active: tight (else the row's other side is unchecked)
+    }
+    return true;
+  }
+
+  /// Dependence test of d_ = J' n on the active normals, |d2|^2 <= tol^2 |d|^2, on d_
+  /// scaled by a power of two (exact), so that |d|^2 neither overflows (|d| > 1e154: huge
+  /// J = L^{-T} from a Hessian of subnormal scale) nor underflows.
+  bool is_dependent(Scalar tol2) const {
+    {  // common case: |d|^2 neither overflows nor underflows, no scaling needed
+      const Scalar d1 = d_.head(q_).squaredNorm(), d2 = d_.tail(n_ - q_).squaredNorm();
+      const Scalar t = d1 + d2;
+      if (t >= kSafeLow && t <= kSafeHigh) return !(d2 > tol2 * t);
+    }
+    const Scalar big = n_ ? d_.cwiseAbs().maxCoeff() : Scalar(0);
+    if (!(big > Scalar(0))) return true;  // zero (or NaN) direction
+    if (!std::isfinite(big)) return false;  // non-finite: let the step fail visibly
+    const Scalar s = std::ldexp(Scalar(1), -int(std::ilogb(big)));
+    const Scalar d1 = (s * d_.head(q_)).squaredNorm(), d2 = (s * d_.tail(n_ - q_)).squaredNorm();
+    return !(d2 > tol2 * (d1 + d2));
+  }
+
   /// Try to factorise constraint (p, side) without a step; false if dependent.
   bool try_add_no_step(const ConMat& c, Index p, int side) {
     compute_d(c, p, side);
-    const Scalar d1n2 = d_.head(q_).squaredNorm();
-    const Scalar d2n2 = d_.tail(n_ - q_).squaredNorm();
     const Scalar tol = settings_.dependency_tolerance;
-    if (!(d2n2 > tol * tol * (d1n2 + d2n2))) return false;
+    if (is_dependent(tol * tol)) return false;
     add_active(p, side, Scalar(0));
     return true;
   }
@@ -597,13 +770,27 @@ class DenseQp {
     info_.complementarity = cr;
   }
 
+  static constexpr int kMaxRefinements = 4;  ///< extra refinement passes at the optimum
+  /// Squared norms in [kSafeLow, kSafeHigh] = [2^(min_exp/2), 2^(max_exp/2)] take the
+  /// unscaled paths (their products with anything below 2^(max_exp/4) stay finite).
+  static constexpr Scalar pow2(int e) noexcept {
+    Scalar v(1);
+    for (; e > 0; --e) v *= Scalar(2);
+    for (; e < 0; ++e) v *= Scalar(0.5);
+    return v;
+  }
+  static constexpr Scalar kMaxFinite = std::numeric_limits<Scalar>::max();
+  static constexpr Scalar kSafeLow = pow2(std::numeric_limits<Scalar>::min_exponent / 2);
+  static constexpr Scalar kSafeHigh = pow2(std::numeric_limits<Scalar>::max_exponent / 2);
+
   Settings settings_;
   Index n_, m_;
   Cholesky<Scalar, NV> chol_;
   Status hessian_status_ = Status::InvalidInput;
   Hessian h_, j0_, j_, r_;
-  VarVec x_, x0_, d_, z_, rdir_, u_, tmp_, sol_, w_;
-  ConVec y_, cx_, row_norm_;
+  VarVec x_, x0_, d_, z_, rdir_, u_, tmp_, sol_, w_, nrm_;
+  ConVec y_, cx_, row_norm_, row_scale_, row_inv_scale_;
+  bool scaled_rows_ = false;  ///< some row of the current solve has s_i != 1
   IndexVec act_idx_, act_side_, warm_idx_, warm_side_;
   FlagVec flag_;
   Index q_ = 0, warm_q_ = 0;

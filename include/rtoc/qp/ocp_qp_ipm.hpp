@@ -314,7 +314,8 @@ class OcpQpIpm {
   const RowVec& slack_lower(Index k) const { return sol_[idx(k)].s_l; }
   /// \brief Soft slacks s_u of stage k (size nc; 0 on hard sides).
   const RowVec& slack_upper(Index k) const { return sol_[idx(k)].s_u; }
-  /// \brief Constraint slacks t_l = v - lb + s_l of stage k (size nc; 0 on absent sides).
+  /// \brief Constraint slacks t_l = v - lb + s_l of stage k (size nc; 1, a placeholder, on
+  /// absent sides).
   const RowVec& margin_lower(Index k) const { return sol_[idx(k)].t_l; }
   /// \brief Constraint slacks t_u = ub - v + s_u of stage k (size nc).
   const RowVec& margin_upper(Index k) const { return sol_[idx(k)].t_u; }
@@ -773,16 +774,23 @@ class OcpQpIpm {
         w.hu.noalias() = s.S * z.x;
         f += z.u.dot(w.hu);
       }
-      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l.cwiseAbs2())).dot(w.msl) +
-           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u.cwiseAbs2())).dot(w.msu);
+      // (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a slack beyond 1e154 would give 0 * inf.
+      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
+           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
     }
     return f;
   }
 
   template <typename V>
   static Scalar inf_norm(const V& v) {
+    // A NaN entry counts as +inf: std::max(n, NaN) would return n and hide it, and a
+    // residual with NaN entries (0 * inf in a product with a non-finite iterate) must
+    // fail the finiteness test in solve(), not pass the convergence test.
     Scalar n = 0;
-    for (Index i = 0; i < v.size(); ++i) n = std::max(n, Scalar(std::abs(v(i))));
+    for (Index i = 0; i < v.size(); ++i) {
+      const Scalar a = std::abs(v(i));
+      if (!(a <= n)) n = std::isnan(a) ? std::numeric_limits<Scalar>::infinity() : a;
+    }
     return n;
   }
 
