@@ -66,6 +66,8 @@ rtoc_add_test_if_present(test_nmpc nmpc/test_nmpc.cpp)
 rtoc_add_test_if_present(test_tube tube/test_tube.cpp)
 # float NMPC alone (small, so that the aarch64 CI subset runs it under qemu)
 rtoc_add_test_if_present(test_nmpc_float nmpc/test_nmpc_float.cpp)
+# Adversarial inputs across the public entry points (docs/robustness.md).
+rtoc_add_test_if_present(test_adversarial robustness/test_adversarial.cpp)
 # Cross-check against Ipopt, when the optional adapter target exists (ext/ipopt).
 if(TARGET rtoc::ipopt)
   rtoc_add_test_if_present(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp)

@@ -223,11 +223,18 @@ struct RigidBodyManifold {
   }
 
   /// \brief `q <- q / |q|`; InvalidInput (x unchanged) for NaN/Inf in `x` or `|q| <= eps`.
+  /// Finite entries of any size are accepted: when `|q|^2` overflows (entries beyond
+  /// ~1e154 in double), q is first divided by its largest entry.
   static Status normalize(State& x) {
     if (!all_finite(x)) return Status::InvalidInput;
-    const Scalar n = x.template segment<4>(3).norm();
+    auto q = x.template segment<4>(3);
+    Scalar n = q.norm();
     if (!(n > std::numeric_limits<Scalar>::epsilon())) return Status::InvalidInput;
-    x.template segment<4>(3) /= n;
+    if (!std::isfinite(n)) {  // |q|^2 overflowed: q / inf would be a zero quaternion
+      q /= q.cwiseAbs().maxCoeff();
+      n = q.norm();
+    }
+    q /= n;
     return Status::Success;
   }
 

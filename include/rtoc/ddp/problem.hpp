@@ -13,6 +13,7 @@
 /// re-validates).
 
 #include <Eigen/Core>
+#include <cmath>
 #include <limits>
 
 #include "rtoc/core/checks.hpp"
@@ -46,8 +47,12 @@ struct DdpProblem {
     return false;
   }
 
-  /// \brief Success, or InvalidInput for NaN bounds, lower > upper, or bad cost data.
+  /// \brief Success, or InvalidInput for a step length dt that is not finite and positive
+  /// (the integrator asserts it; release builds would integrate with it), NaN bounds,
+  /// lower > upper, or bad cost data.
   Status validate(Index horizon) const {
+    const Scalar dt = integrator.dt();
+    if (!(dt > Scalar(0)) || !std::isfinite(dt)) return Status::InvalidInput;
     if (!bounds_ordered(lower, upper)) return Status::InvalidInput;
     return cost.validate(horizon);
   }

@@ -35,6 +35,7 @@
 /// no soft rows); `RtiNmpc` copies it at construction and gives mutable access to it.
 
 #include <Eigen/Core>
+#include <cmath>
 #include <limits>
 
 #include "rtoc/core/checks.hpp"
@@ -105,10 +106,13 @@ struct NmpcOcp {
   /// \brief Run-time number of linear rows (C.rows()).
   Index rows() const noexcept { return C.rows(); }
 
-  /// \brief Success, or InvalidInput for: NaN/crossed bounds, a finite bound on a
-  /// non-vector-space state entry (quaternion), non-finite rows, negative or non-finite
-  /// soft weights, or bad cost data. No allocation for fixed sizes.
+  /// \brief Success, or InvalidInput for: a step length dt that is not finite and positive
+  /// (the integrator asserts it; release builds would integrate with it), NaN/crossed
+  /// bounds, a finite bound on a non-vector-space state entry (quaternion), non-finite
+  /// rows, negative or non-finite soft weights, or bad cost data. No allocation for fixed sizes.
   Status validate(Index horizon) const {
+    const Scalar dt = integrator.dt();
+    if (!(dt > Scalar(0)) || !std::isfinite(dt)) return Status::InvalidInput;
     if (!bounds_ok(lbu, ubu) || !bounds_ok(lbx, ubx) || !bounds_ok(lbx_terminal, ubx_terminal) ||
         !bounds_ok(lg, ug) || !bounds_ok(lg_terminal, ug_terminal))
       return Status::InvalidInput;

@@ -228,8 +228,8 @@ class RtiNmpc {
 
   /// \brief Feedback phase: set `dx_0 = x ⊖ x̄_0`, solve the prepared QP, take the step.
   /// \param[in] x measured state (projected onto the manifold)
-  /// \return info; status Success, InvalidInput (x not finite / not projectable, or no
-  ///         prepare() since the last step or shift), or the QP's non-Success status
+  /// \return info; status Success, InvalidInput (x not finite / not projectable, `x ⊖ x̄_0`
+  ///         not finite, or no prepare() since the last step or shift), or the QP's non-Success status
   ///         (Infeasible, MaxIterations, ...). The plan changes only on Success.
   const Info& feedback(const State& x) {
     info_.status = Status::InvalidInput;
@@ -237,7 +237,11 @@ class RtiNmpc {
     if (!prepared_) return info_;
     x0_ = x;
     if (Manifold::normalize(x0_) != Status::Success) return info_;
-    Manifold::difference(xs_[0], x0_, qp_.x0);
+    // A difference that overflows (a finite x far from the plan) must not reach qp_.x0:
+    // prepare() validates the whole QP, x0 included, and would fail from then on.
+    Manifold::difference(xs_[0], x0_, dx_);
+    if (!all_finite(dx_)) return info_;
+    qp_.x0 = dx_;
     const Status qs = solve_qp();
     info_.qp_iterations_total = info_.qp_iterations;
     info_.sqp_iterations = 1;
@@ -295,7 +299,9 @@ class RtiNmpc {
         qs.tol_equality = std::min(qs.tol_equality, cap);
         qs.tol_inequality = std::min(qs.tol_inequality, cap);
         qs.tol_complementarity = std::min(qs.tol_complementarity, cap);
-        Manifold::difference(xs_[0], x0_, qp_.x0);
+        Manifold::difference(xs_[0], x0_, dx_);
+        if (!all_finite(dx_)) return restore(result, Status::InvalidInput);  // see feedback()
+        qp_.x0 = dx_;
         const Scalar d0 = qp_.x0.template lpNorm<1>();
         hard_l1_ += d0;
         info_.gap = std::max(info_.gap, qp_.x0.template lpNorm<Eigen::Infinity>());
