@@ -208,11 +208,16 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
   for (Index j = 0; j < nv; ++j) side("box", j, 1.0, z(j), 1.0, 1.0, p.zlb(j), p.zub(j), w(j));
   const VectorXd r = p.h * z + p.g + p.c.transpose() * y + w;
   const double stat = rtoc_fuzz::max_abs(r);
+  // set_hessian accepts an asymmetry within is_symmetric's relative tolerance and
+  // factorises one triangle, so H z is met only to |H - H'| |z| nv, which can be far above
+  // 1e-8 |H| |z| (seen: H ~ 1e-8 with 4e-14 asymmetry, |z| ~ 1e8: 2.3e-6).
+  const double asym = rtoc_fuzz::max_abs(MatrixXd(p.h - p.h.transpose())) * zinf * double(nv);
   const double scale = rtoc_fuzz::max_abs(p.h) * zinf * double(nv) + rtoc_fuzz::max_abs(p.g) +
                        rtoc_fuzz::max_abs(p.c) * rtoc_fuzz::max_abs(y) * double(nc) + rtoc_fuzz::max_abs(w);
   if (ratio >= 1e-4 && !std::isfinite(scale)) return;
   if (ratio >= 1e-4)
-    FUZZ_CHECK(stat <= 1e-8 * std::max(1.0, scale), "stationarity %.3e > 1e-8 * %.3e", stat, scale);
+    FUZZ_CHECK(stat <= 1e-8 * std::max(1.0, scale) + asym, "stationarity %.3e > 1e-8 * %.3e + %.3e", stat, scale,
+               asym);
   // The reported KKT numbers are those of (z, y, w) up to the rounding of their evaluation.
   const double al = 64 * kEps * std::max(1.0, scale);
   // (Evaluating H z + g can overflow for |g| near DBL_MAX, in either evaluation order.)
