@@ -180,7 +180,10 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
   // entry of (R + B'PB)K - G whose own |H||K| + |G| is tiny (H with entries from 1e-3 down
   // to exact zeros, A with a 1e-203 coupling) still carries rounding at the scale of the
   // largest entries (seen: 1.1e-16 against an entrywise bound of 3.9e-24).
-  const double kal = 1e3 * sz * kEps * (max_abs(habs) * max_abs(kk) * double(m) + max_abs(gabs));
+  // Plus |H| 2^-1074 m: an entry of K below the subnormal range is rounded to a multiple
+  // of the smallest subnormal (seen: K = A / B = 1e-318 / 1e150 -> 0 with |H| = 5e300).
+  const double kal = 1e3 * sz * kEps * (max_abs(habs) * max_abs(kk) * double(m) + max_abs(gabs)) +
+                     max_abs(habs) * std::numeric_limits<double>::denorm_min() * double(m);
   const MatrixXd kres = (h * k - g).cwiseAbs();
   for (Index j = 0; j < n; ++j)
     for (Index i = 0; i < m; ++i)
