@@ -10,8 +10,10 @@
 //
 // Invariants:
 //   - set_settings / set_input_weights / set_input_bounds / add_cbf return InvalidInput
-//     exactly for the documented bad values, and a rejected change leaves the old one
-//     in force (tracked here and checked through the filter's behaviour);
+//     exactly for the documented bad values; valid weights or settings whose QP Hessian
+//     diag(W, slack_weight) is beyond the Cholesky pivot threshold give NotPositiveDefinite
+//     (recomputed here up to rounding at the threshold); a rejected change leaves the old
+//     one in force (tracked here and checked through the filter's behaviour);
 //   - after every tick: the status is Success, Infeasible, InvalidInput, NumericalFailure,
 //     MaxIterations or NotPositiveDefinite; input() is finite and inside the current
 //     bounds; NaN/Inf in x or u_nom gives InvalidInput; qp_iterations <= 2 caps;
@@ -22,8 +24,11 @@
 //   - Infeasible: a fallback;
 //   - any other status: input() = the previous input clamped to the current bounds, bit
 //     for bit, and a fallback.
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "fuzz_check.hpp"
 #include "fuzz_input.hpp"
@@ -59,6 +64,7 @@ struct Harness {
   Sys sys{Model{}};
   Filter filter{sys};
   rtoc::CbfQpFilterSettings<double> settings{};
+  Input weights = Input::Ones();  // in force (the filter's default until a change succeeds)
   Input umin = Input::Constant(-kInf), umax = Input::Constant(kInf);
   std::vector<CbfT> cbfs;
 
@@ -68,6 +74,25 @@ struct Harness {
     for (Index i = 0; i < v.size(); ++i) v(i) = num(lo, hi);
   }
 
+  // The QP Hessian is diag(weights, slack_weight); its Cholesky refuses pivots at or below
+  // 8 eps times the largest diagonal entry. 0: clearly accepted (min > 16 eps max), 2: clearly
+  // refused (min <= 4 eps max), 1: within rounding of the threshold, either outcome.
+  static int hessian_class(const Input& w, double k) {
+    double hi = k, lo = k;
+    for (Index i = 0; i < w.size(); ++i) {
+      hi = std::max(hi, w(i));
+      lo = std::min(lo, w(i));
+    }
+    const double eps = std::numeric_limits<double>::epsilon();
+    return lo > 16 * eps * hi ? 0 : lo <= 4 * eps * hi ? 2 : 1;
+  }
+  // A valid change returns Success or NotPositiveDefinite as hessian_class says.
+  static bool expected_for_valid(Status r, int cls) {
+    return cls == 0 ? r == Status::Success
+                    : cls == 2 ? r == Status::NotPositiveDefinite
+                               : (r == Status::Success || r == Status::NotPositiveDefinite);
+  }
+
   void decode_settings() {
     rtoc::CbfQpFilterSettings<double> s;
     s.use_slack = in.flag(40);
@@ -75,8 +100,10 @@ struct Harness {
     if (in.flag(20)) s.qp.max_iterations = in.integer(0, 20);
     const bool valid = (s.slack_weight > 0 && std::isfinite(s.slack_weight)) && s.qp.validate() == Status::Success;
     const Status r = filter.set_settings(s);
-    FUZZ_CHECK((r == Status::Success) == valid, "set_settings returned %s for %s settings", rtoc_fuzz::name(r),
-               valid ? "valid" : "invalid");
+    FUZZ_CHECK(valid ? expected_for_valid(r, hessian_class(weights, s.slack_weight)) : r == Status::InvalidInput,
+               "set_settings returned %s for %s settings", rtoc_fuzz::name(r), valid ? "valid" : "invalid");
+    FUZZ_CHECK(filter.settings().slack_weight == (r == Status::Success ? s : settings).slack_weight,
+               "set_settings: the settings in force are not the %s ones", r == Status::Success ? "new" : "old");
     if (r == Status::Success) settings = s;
   }
 
@@ -86,7 +113,9 @@ struct Harness {
     bool valid = true;
     for (Index i = 0; i < w.size(); ++i) valid = valid && w(i) > 0 && std::isfinite(w(i));
     const Status r = filter.set_input_weights(w);
-    FUZZ_CHECK((r == Status::Success) == valid, "set_input_weights returned %s", rtoc_fuzz::name(r));
+    FUZZ_CHECK(valid ? expected_for_valid(r, hessian_class(w, settings.slack_weight)) : r == Status::InvalidInput,
+               "set_input_weights returned %s", rtoc_fuzz::name(r));
+    if (r == Status::Success) weights = w;
   }
 
   void decode_bounds() {

@@ -623,10 +623,15 @@ TEST(RiccatiIpmAdversarial, HugeInitialStateOfAFeasibleProblemIsNotInfeasible) {
   // States free, |u| <= 1, x0 = (s, s): every input sequence within the bounds is
   // feasible, so Status::Infeasible ("the constraints admit no solution") is wrong for
   // every s; the optimum saturates u at -1 for large s. s = 1e6 is solved (reference:
-  // the bound binds, u_0 = -1 to the tolerance). For s = 1e8 the solver reports
-  // Infeasible after one iteration: its Farkas test is scaled by the absolute
-  // 1/(n_z tol_infeasibility) ("no feasible point of practical scale"), not by |x0|.
-  for (const double s : {1e6, 1e8}) {
+  // the bound binds, u_0 = -1 to the tolerance 1e-6, the IPM's relative 1e-8 on a problem
+  // of scale s). Before the Farkas test was made relative to the data scale
+  // max(|x0|, |b|, |bounds|), s = 1e8 was declared Infeasible after one iteration (an
+  // absolute 1/(n_z tol_infeasibility) threshold); s = 1e12 checks the invariance further
+  // up. Known and open: for s >= 1e8 the solve ends in MaxIterations, because the
+  // stationarity test is relative to the data (q, r, soft weights; here 1) and not to the
+  // size of the terms (|Q x| ~ s), so its rounding floor eps |Q x| N exceeds the tolerance.
+  std::vector<double> unsolved;
+  for (const double s : {1e6, 1e8, 1e12}) {
     SCOPED_TRACE(s);
     Qp qp = di_qp(10, 0, 1, 1, 1, s, s);
     for (Index k = 0; k < 10; ++k) {
@@ -635,12 +640,18 @@ TEST(RiccatiIpmAdversarial, HugeInitialStateOfAFeasibleProblemIsNotInfeasible) {
     }
     Ipm ipm({}, 10, 2, 1, 0);
     const Status st = ipm.solve(qp).status;
-    if (s > 1e6 && st == Status::Infeasible)
-      GTEST_SKIP() << "known: RiccatiIpm (qp/ocp_qp_ipm.hpp) declares the feasible QP with x0 = (1e8, 1e8), "
-                      "|u| <= 1, free states Infeasible after 1 iteration (Farkas test not relative to |x0|)";
+    EXPECT_NE(st, Status::Infeasible);
+    if (s > 1e6 && st == Status::MaxIterations) {
+      unsolved.push_back(s);
+      continue;
+    }
     ASSERT_EQ(st, Status::Success);
     EXPECT_NEAR(ipm.u(0)(0), -1, 1e-6);
   }
+  if (!unsolved.empty())
+    GTEST_SKIP() << "known: RiccatiIpm (qp/ocp_qp_ipm.hpp) ends the feasible QP with x0 = (s, s), s = " << unsolved[0]
+                 << (unsolved.size() > 1 ? " and larger" : "")
+                 << ", in MaxIterations (not Infeasible): stationarity tolerance relative to the data, not to |Q x|";
 }
 
 // =======================================================================================
@@ -935,21 +946,31 @@ TEST(CbfAdversarial, InfAndNaNStatesAreInvalidInputAndKeepTheInputBitForBit) {
   EXPECT_TRUE(same_bits(f.input(), u0));
 }
 
-TEST(CbfAdversarial, InputWeightsSpanning1e16AreAcceptedButTheQpRejectsTheirHessian) {
-  // 2-D double integrator, W = diag(1e-8, 1e8): set_input_weights documents only
-  // "all finite > 0" and returns Success, but the QP Hessian diag(W, k = 1e6) is beyond
-  // the Cholesky pivot threshold (max/min > 1/(8 eps)), so every filter() call ends in
-  // the documented solver-failure path: NotPositiveDefinite with the last input clamped
-  // (0 before any Success), never NaN. With W = diag(1e-5, 1e5) (ratio 1e11 with k) the
-  // filter works: u_2 is limited by v_2 <= 1 (u_2 <= 1 - 0.5), u_1 is free (= u_nom,1):
-  // the weighted projection leaves unconstrained inputs at their nominal values.
+TEST(CbfAdversarial, InputWeightsSpanning1e16AreRefusedAndTheOldWeightsStayInForce) {
+  // 2-D double integrator, W = diag(1e-8, 1e8): the QP Hessian diag(W, k = 1e6) is beyond
+  // the Cholesky pivot threshold (min/max <= 8 eps), so set_input_weights must refuse it
+  // with NotPositiveDefinite and keep the previous weights (here the default I), with which
+  // filter() still works. Reference: the one CBF h = 1 - v_2 with alpha(h) = h gives the
+  // row u_2 <= 1 - v_2 = 0.5 at v_2 = 0.5; the weighted projection of u_nom = (3, 3) onto it
+  // leaves the unconstrained u_1 = 3 and puts u_2 = 0.5 on the row, whatever the (positive,
+  // diagonal) weights. The same for set_settings with a slack weight of 1e20
+  // against W = I. With W = diag(1e-5, 1e5) (ratio 1e11 with k) the weights are accepted
+  // and the filter gives the same input. Tolerance: 1e3 eps on O(1) values, the QP's
+  // primal tolerance.
   Filter f(DiSystem(DiModel(2)), filter_settings(), 1);
   ASSERT_EQ(f.add_cbf(cbf(BarrierX::upper_limit(3, 1.0, 4))), Status::Success);
   const VecX x = Eigen::Vector4d(0, 0, 0, 0.5), un = Eigen::Vector2d(3, 3);
-  EXPECT_EQ(f.set_input_weights(Eigen::Vector2d(1e-8, 1e8)), Status::Success);
-  EXPECT_EQ(f.filter(x, un).status, Status::NotPositiveDefinite);
-  EXPECT_TRUE(f.info().fallback);
-  EXPECT_TRUE(same_bits(f.input(), VecX::Zero(2)));
+  EXPECT_EQ(f.set_input_weights(Eigen::Vector2d(1e-8, 1e8)), Status::NotPositiveDefinite);
+  ASSERT_EQ(f.filter(x, un).status, Status::Success);
+  EXPECT_FALSE(f.info().fallback);
+  EXPECT_NEAR(f.input()(0), 3, 1e3 * kEps * 3);
+  EXPECT_NEAR(f.input()(1), 0.5, 1e3 * kEps);
+  auto bad = filter_settings();
+  bad.slack_weight = 1e20;
+  EXPECT_EQ(f.set_settings(bad), Status::NotPositiveDefinite);
+  EXPECT_EQ(f.settings().slack_weight, filter_settings().slack_weight);
+  ASSERT_EQ(f.filter(x, un).status, Status::Success);
+  EXPECT_NEAR(f.input()(1), 0.5, 1e3 * kEps);
   EXPECT_EQ(f.set_input_weights(Eigen::Vector2d(1e-5, 1e5)), Status::Success);
   ASSERT_EQ(f.filter(x, un).status, Status::Success);
   EXPECT_NEAR(f.input()(0), 3, 1e3 * kEps * 3);

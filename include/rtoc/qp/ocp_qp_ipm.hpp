@@ -45,8 +45,12 @@
 /// Primal infeasibility (Farkas): with the dual iterate (pi, lam) and the constraint part
 /// of stationarity `h = E'pi - G'lam` (and `lam + ls` on soft sides), the problem is declared
 /// `Infeasible` when `cert = sum lam_l lb - lam_u ub + sum pi_k' b_k (+ x0 terms) > 0` and
-/// `|h|_inf <= tol_infeasibility * cert`: then every feasible point z has
-/// `|z|_inf >= 1 / (n_z tol_infeasibility)`, i.e. none exists at any practical scale.
+/// `|h|_inf D <= tol_infeasibility * cert`, with the data scale
+/// `D = max(1, |b|, |x0|, |finite bounds|)` (the scales of the equality and inequality
+/// tests): every feasible z satisfies `h'z >= cert`, so `|z|_inf >= D / (n_z tol_infeasibility)`,
+/// i.e. no feasible point exists at any practical multiple of the data's own scale. (An
+/// absolute threshold would declare a feasible problem with x0 = 1e8 infeasible: its feasible
+/// points are themselves ~1e8.)
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -78,7 +82,7 @@ struct OcpQpIpmSettings {
   Scalar tol_equality = Scalar(1e-8);          ///< relative tolerance on |rb|, > 0
   Scalar tol_inequality = Scalar(1e-8);        ///< relative tolerance on |rq|, > 0
   Scalar tol_complementarity = Scalar(1e-8);   ///< relative tolerance on mu, > 0
-  Scalar tol_infeasibility = Scalar(1e-8);     ///< Farkas ratio |h| / cert, > 0 (see file comment)
+  Scalar tol_infeasibility = Scalar(1e-8);     ///< Farkas ratio |h| D / cert, > 0 (see file comment)
   Scalar mu0 = Scalar(1);                      ///< initial complementarity t lam (cold start), > 0
   Scalar initial_slack = Scalar(1);            ///< lower floor of the cold-start slacks t, s, > 0
   Scalar fraction_to_boundary = Scalar(0.995); ///< step factor tau in (0, 1)
@@ -561,7 +565,7 @@ class OcpQpIpm {
         if (w.msu(i) > 0) h = std::max(h, Scalar(std::abs(z.lam_u(i) + z.ls_u(i))));
       }
     }
-    return cert > 0 && h <= settings_.tol_infeasibility * cert;
+    return cert > 0 && h * std::max(scale_eq_, scale_ineq_) <= settings_.tol_infeasibility * cert;
   }
 
   /// W, Ws and the diagonal additions wx, wu, wg handed to the backend.

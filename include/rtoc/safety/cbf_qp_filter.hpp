@@ -160,22 +160,43 @@ class CbfQpFilter {
     umax_ = umax;
     return Status::Success;
   }
-  /// \brief Diagonal input weights W (all finite > 0). \return Success or InvalidInput
+  /// \brief Diagonal input weights W (all finite > 0). The QP Hessian diag(W, slack_weight)
+  /// is factorised here, so weights the QP cannot use are refused now rather than by every
+  /// later filter() call.
+  /// \return Success; InvalidInput (an entry not finite > 0); NotPositiveDefinite (the
+  ///         Hessian's smallest entry is below the Cholesky pivot threshold, 8 eps times its
+  ///         largest: weights and slack weight spanning more than ~5e14). Old weights kept on
+  ///         failure.
   Status set_input_weights(const Input& w) {
     for (Index i = 0; i < nu_; ++i)
       if (!(w(i) > Scalar(0) && std::isfinite(w(i)))) return Status::InvalidInput;
+    const Input previous = weights_;
     weights_ = w;
-    update_hessian();
-    return Status::Success;
+    const Status st = update_hessian();
+    if (st != Status::Success) {
+      weights_ = previous;
+      update_hessian();
+    }
+    return st;
   }
-  /// \brief Replace the settings. \return Success or InvalidInput (old settings kept)
+  /// \brief Replace the settings.
+  /// \return Success; InvalidInput (settings invalid); NotPositiveDefinite (slack_weight
+  ///         and the input weights span beyond the pivot threshold, as in
+  ///         set_input_weights). Old settings kept on failure.
   Status set_settings(const Settings& s) {
     if (s.validate() != Status::Success) return Status::InvalidInput;
+    const Settings previous = settings_;
     settings_ = s;
     qp_.settings() = s.qp;
     relaxed_.settings() = s.qp;
-    update_hessian();
-    return Status::Success;
+    const Status st = update_hessian();
+    if (st != Status::Success) {
+      settings_ = previous;
+      qp_.settings() = previous.qp;
+      relaxed_.settings() = previous.qp;
+      update_hessian();
+    }
+    return st;
   }
 
   /// \brief Filter the nominal input: `u_safe = argmin` of the file-comment QP.
@@ -248,13 +269,14 @@ class CbfQpFilter {
  private:
   static constexpr Scalar inf() noexcept { return std::numeric_limits<Scalar>::infinity(); }
 
-  void update_hessian() {
+  Status update_hessian() {
     h_.setZero();
     h_.diagonal().head(nu_) = weights_;
     h_(nu_, nu_) = settings_.slack_weight;
     relaxed_h_ok_ = relaxed_.set_hessian(h_) == Status::Success;
-    qp_.set_hessian(h_);
+    const Status st = qp_.set_hessian(h_);
     qp_.clear_warm_start();
+    return st;
   }
 
   void accept(const Qp& qp, const Input& u_nom) {
