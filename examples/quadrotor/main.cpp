@@ -222,25 +222,6 @@ struct RtocPlant {
   }
 };
 
-// Classical RK4 of the model plus an external force on the centre of mass (world frame);
-// the quaternion is renormalised after the step, as rtoc::Rk4 does.
-void rk4_with_force(const Quad& quad, State& x, const U4& u, const V3& force, double h) {
-  auto f = [&](const State& s, State& d) {
-    quad.f(s, u, d);
-    d.segment<3>(7) += force / quad.mass;
-  };
-  State k1 = State::Zero(), k2 = State::Zero(), k3 = State::Zero(), k4 = State::Zero(), s = State::Zero();
-  f(x, k1);
-  s = x + 0.5 * h * k1;
-  f(s, k2);
-  s = x + 0.5 * h * k2;
-  f(s, k3);
-  s = x + h * k3;
-  f(s, k4);
-  x += (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4);
-  x.segment<4>(3).normalize();
-}
-
 #if RTOC_HAVE_MUJOCO
 // MuJoCo as the plant: its own integrator and timestep, a heavier body and a constant wind.
 struct MujocoPlant {
@@ -641,6 +622,7 @@ struct TubeResult {
   long runs = 0, steps = 0, fails = 0, retries = 0, fallbacks = 0, qp_total = 0;
   int qp_max = 0;
   long z_violations = 0, v_violations = 0, f_violations = 0, saturations = 0, tilt_exceeded = 0;
+  long plant_failures = 0;  // RK4 steps of the simulated plant that were not Success
   double min_z = 1e300, max_z = -1e300, max_vz = 0, max_tilt = 0, min_f = 1e300, max_f = -1e300;
 };
 
@@ -704,6 +686,9 @@ TubeResult tube_stage(int runs, double seconds, const std::string& out, rtoc::La
           "t,z,vz,z_nom,vz_nom,zref,F,F_nom,wind_x,wind_y,wind_z,x,y,roll,pitch,yaw,T1,T2,T3,T4,tube_us");
   const int inner_ticks = int(std::lround(seconds / kInnerDt)), per_tube = int(std::lround(kTubeDt / kInnerDt));
   const int substeps = 5;
+  // Plant: the model with the wind as its external force (Quadrotor::external_force), RK4.
+  rtoc::Rk4<Quad> plant(quad, kInnerDt / substeps);
+  State x_next = State::Zero();
   for (int run = 0; run < runs; ++run) {
     const int policy = run % 3;  // 0 random vertices, 1 uniform noise, 2 adversarial (towards the nearer bound)
     State x = quad.hover_state(V3(0, 0, 1.0));
@@ -773,7 +758,9 @@ TubeResult tube_stage(int runs, double seconds, const std::string& out, rtoc::La
                      x(0), x(1), ang(0), ang(1), ang(2), u(0), u(1), u(2), u(3), i % per_tube == 0 ? tube_us : 0.0);
       }
       for (int s = 0; s < substeps; ++s) {
-        rk4_with_force(quad, x, u, wind, kInnerDt / substeps);
+        plant.model().external_force = wind;
+        if (plant.step(x, u, x_next) != rtoc::Status::Success) ++r.plant_failures;
+        x = x_next;
         r.min_z = std::min(r.min_z, x(2));
         r.max_z = std::max(r.max_z, x(2));
         r.max_vz = std::max(r.max_vz, std::abs(x(9)));
@@ -880,7 +867,8 @@ int main(int argc, char** argv) {
     const TubeResult t = tube_stage(tube_runs, 12.0, opt.out, row.latency);
     const long violations = t.z_violations + t.v_violations + t.f_violations;
     row.pass = t.design == rtoc::Status::Success && t.setup == rtoc::Status::Success && t.fails == 0 &&
-               violations == 0 && t.saturations == 0 && t.tilt_exceeded == 0;
+               violations == 0 && t.saturations == 0 && t.tilt_exceeded == 0 &&
+               t.plant_failures == 0;
     row.iterations = qp_column(t.qp_total, t.steps, t.qp_max);
     if (t.design != rtoc::Status::Success || t.setup != rtoc::Status::Success)
       row.result = strf("design %s, setup %s", rtoc::to_string(t.design), rtoc::to_string(t.setup));

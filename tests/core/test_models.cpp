@@ -341,6 +341,40 @@ TEST(Quadrotor, HoverIsAnEquilibriumAndThrustActsAlongBodyZ) {
   EXPECT_NEAR(xd(12), m.yaw_coefficient / m.inertia(2), 1e-15);
 }
 
+// External force (wind): Newton's second law adds F/m to vdot and nothing else; a constant
+// force leaves the Jacobians unchanged (bit for bit: they do not read it); the force-free
+// model is bit-identical to the default (F = 0); a non-finite force makes valid() false.
+TEST(Quadrotor, ExternalForceAddsFOverMToTheAccelerationOnly) {
+  Quad m;
+  const Quad free_model;
+  for (int t = 0; t < 20; ++t) {
+    const Quad::State x = random_quad_state();
+    Quad::Input u;
+    for (int i = 0; i < 4; ++i) u(i) = uniform(0, 10);
+    const Quad::V3 force(uniform(-3, 3), uniform(-3, 3), uniform(-3, 3));
+    m.external_force = Quad::V3::Zero();
+    Quad::State x0d, xfd, xd;
+    m.f(x, u, x0d);
+    free_model.f(x, u, xd);
+    EXPECT_EQ(x0d, xd);
+    m.external_force = force;
+    m.f(x, u, xfd);
+    const Quad::State diff = xfd - x0d;
+    // One rounding of vdot (|vdot| <= ~30 m/s^2): 1e-14 absolute.
+    EXPECT_LT((diff.segment<3>(7) - force / m.mass).norm(), 1e-14);
+    EXPECT_EQ(diff.head<7>().norm() + diff.tail<3>().norm(), 0.0);
+    Quad::StateJacobian fx, fx0;
+    Quad::InputJacobian fu, fu0;
+    m.jacobians(x, u, fx, fu);
+    free_model.jacobians(x, u, fx0, fu0);
+    EXPECT_EQ(fx, fx0);
+    EXPECT_EQ(fu, fu0);
+  }
+  EXPECT_TRUE(m.valid());
+  m.external_force(1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(m.valid());
+}
+
 // Torque-free rigid body: angular momentum in the world frame R(q) J w and the
 // rotational energy 0.5 w' J w are invariants (Euler's equations); RK4 keeps them
 // to O(dt^4).

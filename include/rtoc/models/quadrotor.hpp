@@ -11,10 +11,12 @@
 ///                       [-c,  c, -c,  c]] u        (c = k_m / k_f)
 ///   pdot = v
 ///   qdot = 0.5 q ⊗ (0, w)
-///   vdot = R(q) (0, 0, Fz) / m - (0, 0, g)
+///   vdot = R(q) (0, 0, Fz) / m - (0, 0, g) + F_ext / m
 ///   wdot = J^-1 (M - w × J w)
 /// ```
-/// with `R(q)` the rotation matrix of `q` (core/quaternion.hpp). The state lives on
+/// with `R(q)` the rotation matrix of `q` (core/quaternion.hpp) and `F_ext` a constant
+/// world-frame force on the centre of mass (`external_force`, zero by default: wind or a
+/// known disturbance in a simulated plant; it does not enter the Jacobians). The state lives on
 /// `RigidBodyManifold` (tangent size 12); integrators renormalise `q` after a step.
 /// Jacobians are analytic (derivation in docs/models.md).
 
@@ -46,15 +48,17 @@ struct Quadrotor {
   V3 inertia = V3(S(0.029), S(0.029), S(0.055));    ///< diag(J) [kg m^2], > 0
   S arm_length = S(0.175);                          ///< L [m], rotor to centre
   S yaw_coefficient = S(0.01);                      ///< c = k_m / k_f [m]
+  V3 external_force = V3::Zero();                   ///< F_ext, world frame, on the centre of mass [N]
 
   constexpr Index state_dim() const noexcept { return nx; }  ///< 13
   constexpr Index input_dim() const noexcept { return nu; }  ///< 4
 
-  /// \brief True when all parameters are finite and mass, inertia, arm positive.
+  /// \brief True when all parameters (external_force included) are finite and mass, inertia,
+  /// arm positive.
   bool valid() const noexcept {
     return mass > S(0) && std::isfinite(mass) && std::isfinite(gravity) &&
            (inertia.array() > S(0)).all() && inertia.allFinite() && arm_length > S(0) &&
-           std::isfinite(arm_length) && std::isfinite(yaw_coefficient);
+           std::isfinite(arm_length) && std::isfinite(yaw_coefficient) && external_force.allFinite();
   }
 
   /// \brief Wrench allocation `[Fz; Mx; My; Mz] = mixer() u`.
@@ -86,7 +90,8 @@ struct Quadrotor {
     const Vec<S, 4> wrench = mixer() * u;
     xdot.template head<3>() = x.template segment<3>(7);
     xdot.template segment<4>(3) = S(0.5) * quat_multiply<S>(q, Quat<S>(S(0), w(0), w(1), w(2)));
-    xdot.template segment<3>(7) = (wrench(0) / mass) * thrust_axis(q);
+    // (F_ext / m added last: with F_ext = 0 the rounding is that of the force-free model.)
+    xdot.template segment<3>(7) = (wrench(0) / mass) * thrust_axis(q) + external_force / mass;
     xdot(9) -= gravity;
     const V3 jw = inertia.cwiseProduct(w);
     xdot.template tail<3>() = (wrench.template tail<3>() - w.cross(jw)).cwiseQuotient(inertia);
