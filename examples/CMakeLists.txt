@@ -99,3 +99,14 @@ if(RTOC_BUILD_TESTS)
   add_test(NAME example.realtime_loop COMMAND example_realtime_loop --rate 200 --seconds 1 --no-rt)
   set_tests_properties(example.realtime_loop PROPERTIES LABELS example)
 endif()
+
+# docs/conventions.md's threading model: one solver per thread, shared read-only problem data;
+# the threaded loops must match a single-threaded run bit for bit (a ThreadSanitizer build of
+# the same source is the ctest example.threading_tsan, tests/CMakeLists.txt).
+find_package(Threads REQUIRED)
+rtoc_add_example(example_threading threading/main.cpp)
+target_link_libraries(example_threading PRIVATE Threads::Threads)
+if(RTOC_BUILD_TESTS)
+  add_test(NAME example.threading COMMAND example_threading)
+  set_tests_properties(example.threading PROPERTIES LABELS example)
+endif()

@@ -68,6 +68,8 @@ rtoc_add_test_if_present(test_tube tube/test_tube.cpp)
 rtoc_add_test_if_present(test_nmpc_float nmpc/test_nmpc_float.cpp)
 # Adversarial inputs across the public entry points (docs/robustness.md).
 rtoc_add_test_if_present(test_adversarial robustness/test_adversarial.cpp)
+# Long closed-loop soaks of the examples' loops (RTOC_SOAK_TICKS=1000000 for the long mode).
+rtoc_add_test_if_present(test_soak soak/test_soak.cpp)
 # Cross-check against Ipopt, when the optional adapter target exists (ext/ipopt).
 if(TARGET rtoc::ipopt)
   rtoc_add_test_if_present(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp)
@@ -100,6 +102,33 @@ if(NOT RTOC_TESTS OR test_no_exceptions IN_LIST RTOC_TESTS)
   rtoc_strict_warnings(test_no_exceptions)
   target_compile_options(test_no_exceptions PRIVATE -fno-exceptions -fno-rtti)
   add_test(NAME core.no_exceptions_no_rtti COMMAND test_no_exceptions)
+endif()
+
+# The threading model (docs/conventions.md, examples/threading) under ThreadSanitizer: the
+# example's one source built here with -fsanitize=thread -O1 -g, run with halt_on_error=1, so
+# that a data race between the per-thread solvers fails the suite. Host builds only, and not
+# in a build that already uses a sanitizer (ASan and TSan cannot be combined), nor where the
+# compiler or its runtime lacks TSan.
+string(TOUPPER "${CMAKE_BUILD_TYPE}" rtoc_build_type)
+if(NOT CMAKE_CROSSCOMPILING AND (NOT RTOC_TESTS OR example_threading_tsan IN_LIST RTOC_TESTS) AND
+   NOT "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${rtoc_build_type}} ${CMAKE_EXE_LINKER_FLAGS}" MATCHES "-fsanitize")
+  include(CheckCXXSourceCompiles)
+  set(CMAKE_REQUIRED_FLAGS "-fsanitize=thread")
+  set(CMAKE_REQUIRED_LINK_OPTIONS "-fsanitize=thread")
+  check_cxx_source_compiles("int main() { return 0; }" RTOC_HAVE_TSAN)
+  unset(CMAKE_REQUIRED_FLAGS)
+  unset(CMAKE_REQUIRED_LINK_OPTIONS)
+  if(RTOC_HAVE_TSAN)
+    find_package(Threads REQUIRED)
+    add_executable(example_threading_tsan ${PROJECT_SOURCE_DIR}/examples/threading/main.cpp)
+    target_link_libraries(example_threading_tsan PRIVATE rtoc::rtoc Threads::Threads)
+    rtoc_strict_warnings(example_threading_tsan)
+    target_compile_options(example_threading_tsan PRIVATE -fsanitize=thread -O1 -g)
+    target_link_options(example_threading_tsan PRIVATE -fsanitize=thread)
+    add_test(NAME example.threading_tsan COMMAND example_threading_tsan --ticks 100)
+    set_tests_properties(example.threading_tsan PROPERTIES LABELS "example;tsan" TIMEOUT 300
+                         ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1")
+  endif()
 endif()
 
 # Downstream consumers of the package (installed tree and add_subdirectory).
