@@ -110,6 +110,7 @@
 #include "rtoc/tube/reference_problems.hpp"
 #include "rtoc/tube/sets.hpp"
 #include "rtoc/tube/tube_mpc.hpp"
+#include "tube/tube_disturbance.hpp"
 
 namespace {
 
@@ -693,21 +694,6 @@ TEST(Soak, QuadrotorNmpcSetpointsUnderWind) {
 // ====================================================================== (c) tube MPC
 using V2 = Eigen::Vector2d;
 
-// w in W = {|w|_inf <= 0.1}: vertices at random, uniform, and an adversary that pushes the
-// velocity towards its bound and switches sign every 7 steps (as tests/tube).
-V2 tube_disturbance(int policy, std::uint64_t t, const V2& x, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> ud(-0.1, 0.1);
-  std::bernoulli_distribution coin(0.5);
-  switch (policy) {
-    case 0: return V2(coin(rng) ? 0.1 : -0.1, coin(rng) ? 0.1 : -0.1);
-    case 1: return V2(ud(rng), ud(rng));
-    default: {
-      const double s = ((t / 7) % 2 == 0 || x(1) > 1.5) ? 0.1 : -0.1;
-      return V2(s, 0.1 * (x(1) > 0 ? 1 : s > 0 ? 1 : -1));
-    }
-  }
-}
-
 void tube_soak(rtoc::TubeInitialState init, const char* name) {
   const std::uint64_t ticks = soak_ticks(20000);
   const rtoc::reference::DoubleIntegratorTube<double> d;
@@ -747,7 +733,7 @@ void tube_soak(rtoc::TubeInitialState init, const char* name) {
       outside_tube += !z.contains(V2(x - mpc.nominal_state()), 1e-7);
       const double u = mpc.u()(0);
       max_u = std::max(max_u, std::abs(u));
-      x = d.A * x + d.B * u + tube_disturbance(int((t / 250) % 3), t, x, rng);
+      x = d.A * x + d.B * u + rtoc_test::tube_disturbance(int((t / 250) % 3), t, x, rng);
       max_x2 = std::max(max_x2, x(1));
       violations += (x(1) > 2.0 + 1e-7) || (std::abs(u) > 1.0 + 1e-7);
     }

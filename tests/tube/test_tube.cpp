@@ -22,6 +22,7 @@
 #include "rtoc/tube/sets.hpp"
 #include "rtoc/tube/tightening.hpp"
 #include "rtoc/tube/tube_mpc.hpp"
+#include "tube/tube_disturbance.hpp"
 
 namespace {
 
@@ -519,21 +520,6 @@ TEST(Tightening, MaximalInvariantSetIsInvariantAndMaximal) {
 // Mayne, Seron & Raković 2005, Sec. 5: x2 <= 2, |u| <= 1, |w|_inf <= 0.1, Q = I, R = 0.01.
 using DoubleIntegratorTube = rtoc::reference::DoubleIntegratorTube<double>;
 
-// Disturbance policies: vertices at random, uniform in W, and an adversary that pushes the
-// velocity towards its bound and switches sign every 7 steps.
-V2 disturbance(int policy, int t, const V2& x, std::mt19937& rng) {
-  std::uniform_real_distribution<double> ud(-0.1, 0.1);
-  std::bernoulli_distribution coin(0.5);
-  switch (policy) {
-    case 0: return V2(coin(rng) ? 0.1 : -0.1, coin(rng) ? 0.1 : -0.1);
-    case 1: return V2(ud(rng), ud(rng));
-    default: {
-      const double s = ((t / 7) % 2 == 0 || x(1) > 1.5) ? 0.1 : -0.1;
-      return V2(s, 0.1 * (x(1) > 0 ? 1 : s > 0 ? 1 : -1));
-    }
-  }
-}
-
 // 10,000 steps per variant (Fixed and Free nominal initial state), the plant restarted at
 // x0 = (-5, -2) every 250 steps so that the constrained transient recurs 40 times, with the
 // three disturbance policies in turn: the original constraints are never violated (to
@@ -565,7 +551,7 @@ TEST(TubeMpc, DoubleIntegratorNeverViolatesConstraints) {
       retries += mpc.info().retried;
       const double u = mpc.u()(0);
       max_u = std::max(max_u, std::abs(u));
-      x = d.A * x + d.B * u + disturbance((t / 250) % 3, t, x, rng);
+      x = d.A * x + d.B * u + rtoc_test::tube_disturbance((t / 250) % 3, t, x, rng);
       max_x2 = std::max(max_x2, x(1));
     }
     EXPECT_EQ(failures, 0) << int(init);
