@@ -207,7 +207,17 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
     const double lmin = ep.eigenvalues().minCoeff(), lmax = std::max(1.0, ep.eigenvalues().cwiseAbs().maxCoeff());
     const double lyap = 1 / std::max(1e-12, 1 - res.spectral_radius * res.spectral_radius);
     // The weights themselves are only PSD to psd_tolerance * sigma (the solver's test).
-    const double ptol = (1e-9 + 1e3 * res.residual * lyap) * lmax + st.psd_tolerance * sigma * lyap;
+    // With S, the cross term is eliminated (Q - S R^-1 S'), which rounds at ~eps times
+    // |Q| + |S R^-1 S'| even when the exact difference is 0 (singular PSD [Q S; S' R]:
+    // Q = R = S = 2e300 gave P = -2.2e284 = -eps |Q|); P carries it through the Lyapunov
+    // operator.
+    double elim = 0;
+    if (d.with_s) {
+      const MatrixXd srs = d.s * d.r.ldlt().solve(d.s.transpose());
+      if (rtoc_fuzz::finite(srs)) elim = 64 * sz * kEps * (max_abs(d.q) + max_abs(srs)) * lyap;
+    }
+    const double ptol =
+        (1e-9 + 1e3 * res.residual * lyap) * lmax + st.psd_tolerance * sigma * lyap + elim;
     FUZZ_CHECK(lmin >= -ptol, "P not PSD: lambda_min = %.3e < -%.3e (residual %.3e, rho %.6f)", lmin, ptol,
                res.residual, res.spectral_radius);
   }

@@ -174,7 +174,7 @@ struct DareResult {
   int iterations = 0;     ///< iterations of the last call (Schur: number of block swaps)
   /// relative residual `||A'PA - P - (A'PB+S)(R+B'PB)^-1(B'PA+S') + Q||_F / max(1, ||P||_F)`
   Scalar residual = std::numeric_limits<Scalar>::quiet_NaN();
-  /// closed-loop spectral radius rho(A - BK) (< 1); NaN when `verify_stability` is off
+  /// closed-loop spectral radius rho(A - BK) (< 1 - 64 eps: closer to the unit circle is rejected); NaN when `verify_stability` is off
   Scalar spectral_radius = std::numeric_limits<Scalar>::quiet_NaN();
   /// estimate of the 1-norm condition number of R + B'PB (1 / LAPACK-style rcond)
   Scalar condition = std::numeric_limits<Scalar>::quiet_NaN();
@@ -440,7 +440,11 @@ class DareSolver {
       Scalar rho(0);
       if (dense_.spectral_radius(rho) != Status::Success) return Status::NumericalFailure;
       rho_ = rho;
-      if (!(rho < Scalar(1))) return Status::NumericalFailure;
+      // A closed-loop mode within 64 eps of the unit circle is marginal to the data's own
+      // rounding (1.1 - 0.1 is 1 - 1.1e-16); a "stabilising" P for it is not reliable
+      // (Doubling returned an indefinite P with rho = 1 - 1.1e-16 for an uncontrollable
+      // mode there). failure_status() then runs the PBH test: NotStabilizable.
+      if (!(rho < Scalar(1) - Scalar(64) * std::numeric_limits<Scalar>::epsilon())) return Status::NumericalFailure;
     }
     return Status::Success;
   }
