@@ -259,6 +259,13 @@ class RtiNmpc {
 
   /// \brief The monolithic RTI step: prepare() then feedback(x).
   const Info& step(const State& x) {
+    // A non-finite measurement is InvalidInput whatever prepare() would say (and the plan
+    // is not touched): checked first, as feedback(x) would.
+    if (!all_finite(x)) {
+      info_ = Info{};
+      info_.status = Status::InvalidInput;
+      return info_;
+    }
     const Status s = prepare();
     if (s != Status::Success) {
       info_ = Info{};
