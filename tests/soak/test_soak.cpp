@@ -179,6 +179,18 @@ struct StatusCounts {
   }
 };
 
+// One RTI tick as the loops run it (prepare, then feedback on the measurement), timed into
+// `lat` and counted by status.
+template <typename Mpc, typename X>
+Status timed_rti_tick(Mpc& mpc, const X& xm, rtoc::LatencyHistogram& lat, StatusCounts& counts) {
+  const auto t0 = Clock::now();
+  Status s = mpc.prepare();
+  if (s == Status::Success) s = mpc.feedback(xm).status;
+  lat.record(ns_since(t0));
+  counts.add(s);
+  return s;
+}
+
 std::string latency(const char* name, const rtoc::LatencyHistogram& h) {
   char buf[160];
   std::snprintf(buf, sizeof buf, "%s p50/p99/max=%.1f/%.1f/%.1f us", name, double(h.percentile(50)) * 1e-3,
@@ -309,11 +321,7 @@ TEST(Soak, CartPoleNmpcFallbackCbfTrackLimit) {
   std::uint64_t violations = 0, nonfinite = 0, region_exits = 0, intervened = 0, plant_failures = 0;
   double max_p = 0, max_lean = 0, max_v = 0, max_w = 0, max_slack = 0;
   auto primary = [&](const CpState& xm, U1& u) {
-    const auto t0 = Clock::now();
-    Status s = mpc->prepare();
-    if (s == Status::Success) s = mpc->feedback(xm).status;
-    lat_mpc.record(ns_since(t0));
-    mpc_status.add(s);
+    const Status s = timed_rti_tick(*mpc, xm, lat_mpc, mpc_status);
     u = mpc->u(0);
     return s;
   };
@@ -601,11 +609,7 @@ TEST(Soak, QuadrotorNmpcSetpointsUnderWind) {
   double max_tilt = 0, max_hold_tilt = 0, max_hold_df = 0, min_z = 1e300, worst_thrust = 0;
   V3 max_err = V3::Zero();
   auto primary = [&](const QState& xm, U4& u) {
-    const auto t0 = Clock::now();
-    Status s = mpc->prepare();
-    if (s == Status::Success) s = mpc->feedback(xm).status;
-    lat.record(ns_since(t0));
-    mpc_status.add(s);
+    const Status s = timed_rti_tick(*mpc, xm, lat, mpc_status);
     u = mpc->u(0);
     if (s == Status::Success) {  // the plan's thrusts must lie in [0, 10] N (to the IPM tolerance)
       const double out = std::max(-u.minCoeff(), u.maxCoeff() - kTMax);
