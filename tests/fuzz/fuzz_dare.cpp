@@ -25,6 +25,7 @@
 //   - any other status: P, K, residual, spectral_radius, condition bit for bit as
 //     before the call, P and K finite.
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <cstddef>
 #include <cstdint>
@@ -205,7 +206,25 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
   Eigen::SelfAdjointEigenSolver<MatrixXd> ep(p, Eigen::EigenvaluesOnly);
   if (st.verify_stability && ep.info() == Eigen::Success) {
     const double lmin = ep.eigenvalues().minCoeff(), lmax = std::max(1.0, ep.eigenvalues().cwiseAbs().maxCoeff());
-    const double lyap = 1 / std::max(1e-12, 1 - res.spectral_radius * res.spectral_radius);
+    // Gain of the Lyapunov operator: 1 / (1 - rho^2) for a normal closed loop (the solver
+    // accepts rho < 1 - 64 eps, so up to 1 / (128 eps)); a non-normal one can amplify
+    // far more (A = [2 -2; 2 -2] is nilpotent, rho = 0, yet P = Q + A'QA). x'Px sums
+    // [x_k; u_k]' W [x_k; u_k] along the closed loop, so W >= -delta I gives
+    // lambda_min(P) >= -delta |X| with X = Acl' X Acl + I + K'K, solved here by Kronecker
+    // products (n <= 6: 36 unknowns).
+    double lyap = 1 / std::max(128 * kEps, 1 - res.spectral_radius * res.spectral_radius);
+    {
+      const MatrixXd acl = d.a - d.b * k;
+      const MatrixXd rhs = MatrixXd::Identity(n, n) + k.transpose() * k;
+      if (rtoc_fuzz::finite(acl) && rtoc_fuzz::finite(rhs)) {
+        MatrixXd kr = MatrixXd::Identity(n * n, n * n);
+        for (Index i = 0; i < n; ++i)
+          for (Index j = 0; j < n; ++j) kr.block(i * n, j * n, n, n) -= acl(j, i) * acl.transpose();
+        const Eigen::VectorXd x = kr.fullPivLu().solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), n * n));
+        const double g = x.norm();
+        if (std::isfinite(g)) lyap = std::max(lyap, g);
+      }
+    }
     // The weights themselves are only PSD to psd_tolerance * sigma (the solver's test).
     // With S, the cross term is eliminated (Q - S R^-1 S'), which rounds at ~eps times
     // |Q| + |S R^-1 S'| even when the exact difference is 0 (singular PSD [Q S; S' R]:

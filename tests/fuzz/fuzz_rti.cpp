@@ -17,7 +17,9 @@
 //     InvalidInput (no prepare(), non-finite x); qp_iterations <= the QP cap;
 //   - Success: the QP solution passes check_ocp_qp_success (ocp_qp_check.hpp) on the
 //     prepared QP; the new plan is exactly x̄_0 = x, x̄_k + dx_k, ū_k + du_k, finite, and
-//     within the input bounds up to the QP's inequality tolerance; prepared() is false;
+//     within the input bounds up to the QP's inequality tolerance -- the bounds in force
+//     at the prepare() that built the QP (a bound changed between prepare() and feedback()
+//     takes effect at the next prepare(), as RtiNmpc documents); prepared() is false;
 //   - any other status: the plan (x̄, ū) bit for bit as before the call.
 #include <cstddef>
 #include <cstdint>
@@ -64,7 +66,7 @@ struct Harness {
   FuzzInput& in;
   bool hostile;
   Mpc& mpc;
-  bool prepared = false;
+  Input prepared_lbu = Input::Zero(), prepared_ubu = Input::Zero();  // bounds of the prepared QP
 
   double num(double lo, double hi) { return hostile ? in.number(lo, hi) : in.nice(lo, hi); }
 
@@ -89,11 +91,19 @@ struct Harness {
     FUZZ_CHECK(before.same_as(mpc), "prepare changed the plan");
     if (ocp_invalid()) FUZZ_CHECK(s == Status::InvalidInput, "prepare: %s on invalid data", rtoc_fuzz::name(s));
     FUZZ_CHECK(mpc.prepared() == (s == Status::Success), "prepared() inconsistent with %s", rtoc_fuzz::name(s));
+    if (s == Status::Success) {
+      prepared_lbu = mpc.ocp().lbu;
+      prepared_ubu = mpc.ocp().ubu;
+    }
   }
 
   void feedback(const State& x, bool monolithic) {
     const Plan before = Plan::of(mpc);
     const bool was_prepared = mpc.prepared();
+    if (monolithic) {  // step() prepares with the bounds in force now
+      prepared_lbu = mpc.ocp().lbu;
+      prepared_ubu = mpc.ocp().ubu;
+    }
     const auto& info = monolithic ? mpc.step(x) : mpc.feedback(x);
     const Status s = info.status;
     if (rtoc_fuzz::dump_enabled())
@@ -118,7 +128,7 @@ struct Harness {
     rtoc_fuzz::check_ocp_qp_success(mpc.qp(), qs, "RtiNmpc QP");
     const rtoc_fuzz::OcpScales sc = rtoc_fuzz::ocp_scales(mpc.qp());
     const double tol_i = qs.settings().tol_inequality * sc.ineq;
-    const Ocp& o = mpc.ocp();
+    const Input lbu = prepared_lbu, ubu = prepared_ubu;
     FUZZ_CHECK((mpc.x(0).array() == x.array()).all(), "x̄_0 is not the measured state");
     for (int k = 0; k <= kN; ++k) {
       const State xk = before.x[size_t(k)] + qs.x(k);
@@ -129,9 +139,9 @@ struct Harness {
       FUZZ_CHECK(rtoc_fuzz::finite(mpc.u(k)), "Success with a non-finite planned input %d", k);
       FUZZ_CHECK(rtoc_fuzz::same_bits(mpc.u(k), uk), "ū_%d is not ū_%d + du_%d", k, k, k);
       const double al = 4 * kEps * (std::fabs(before.u[size_t(k)](0)) + std::fabs(qs.u(k)(0)));
-      FUZZ_CHECK(uk(0) >= o.lbu(0) - tol_i - al - 4 * kEps * std::fabs(o.lbu(0)) &&
-                     uk(0) <= o.ubu(0) + tol_i + al + 4 * kEps * std::fabs(o.ubu(0)),
-                 "ū_%d = %.17g outside [%g, %g] beyond the QP tolerance %.3e", k, uk(0), o.lbu(0), o.ubu(0), tol_i);
+      FUZZ_CHECK(uk(0) >= lbu(0) - tol_i - al - 4 * kEps * std::fabs(lbu(0)) &&
+                     uk(0) <= ubu(0) + tol_i + al + 4 * kEps * std::fabs(ubu(0)),
+                 "ū_%d = %.17g outside [%g, %g] beyond the QP tolerance %.3e", k, uk(0), lbu(0), ubu(0), tol_i);
     }
   }
 };

@@ -224,11 +224,11 @@ TEST(DareAdversarial, DecoupledStateAndInputWeightsSpanning1e16MatchTheScalarClo
 
 TEST(DareAdversarial, StableUncontrollableModeNextToTheUnitCircleIsSolved) {
   // A = diag(a1, 1.5), B = [0; 1], Q = I, R = 1 with the uncontrollable a1 = 1 - 1e-6 and
-  // 1 - 1e-9: stabilisable (|a1| < 1), so the documented status is Success. Reference:
+  // 1 - 1e-7: stabilisable (|a1| < 1), so the documented status is Success. Reference:
   // P11 = 1 / (1 - a1^2) (the Lyapunov equation of the uncontrolled mode) and P22 the
   // scalar DARE root; P12 = 0. Tolerance: the bound of the section comment, whose
-  // |L^-1| ~ 1 / (1 - a1^2) = 5e5 and 5e8 here; checked to stay below 1e-6 |P|.
-  for (const double gap : {1e-6, 1e-9}) {
+  // |L^-1| ~ 1 / (1 - a1^2) = 5e5 and 5e6 here; checked to stay below 1e-6 |P|.
+  for (const double gap : {1e-6, 1e-7}) {
     SCOPED_TRACE(gap);
     const double a1 = 1 - gap;
     MatX a = diag2(a1, 1.5), b(2, 1), r(1, 1);
@@ -258,6 +258,11 @@ TEST(DareAdversarial, StableUncontrollableModeNextToTheUnitCircleIsSolved) {
             Status::MaxIterations);
   EXPECT_EQ(solve_dare(rtoc::DareMethod::Iterative, diag2(1 - 1e-9, 1.5), b, MatX::Identity(2, 2), r).status,
             Status::NotStabilizable);
+  // Every method agrees there: a closed-loop mode at or above 1 - sqrt(eps) = 1 - 1.5e-8 is
+  // accepted only when the PBH test finds (A, B) stabilisable (DareResult::spectral_radius).
+  for (const rtoc::DareMethod m : {rtoc::DareMethod::Automatic, rtoc::DareMethod::Doubling, rtoc::DareMethod::Schur})
+    EXPECT_EQ(solve_dare(m, diag2(1 - 1e-9, 1.5), b, MatX::Identity(2, 2), r).status, Status::NotStabilizable)
+        << rtoc::to_string(m);
 }
 
 TEST(DareAdversarial, UnstableUncontrollableModeIsNotStabilizableForEveryMethodAndKeepsP) {
@@ -835,6 +840,30 @@ TEST(DenseQpAdversarial, SingularHessianIsNotPositiveDefiniteAndKeepsTheSolution
   EXPECT_EQ(qp.solve(g, c, lb, ub, -kFree2, kFree2).status, Status::NotPositiveDefinite);
   EXPECT_EQ(qp.solve(diag2(1, 0), g, c, lb, ub, -kFree2, kFree2).status, Status::NotPositiveDefinite);
   EXPECT_TRUE(same_bits(qp.solution(), z0));
+}
+
+TEST(DenseQpAdversarial, SubnormalRowWithAVariableFixedAtDblMaxIsInfeasibleOrMetExactly) {
+  // Row t (z1 + z2) with t = 4.9e-320 (subnormal) and both variables fixed by their boxes,
+  // z1 = 2.03, z2 = DBL_MAX; H = t I, g = t 1. The row value is t (2.03 + DBL_MAX) = 8.8e-12
+  // (rounding aside), 40 times the default primal tolerance 2.2e-13 (DenseQpSettings:
+  // ptol max(1, |n| |z|), |n| |z| = 1.2e-11): with the upper bound 2t the problem is
+  // Infeasible and the solution is kept; with the upper bound 1e-11 it is feasible and the
+  // solution is the fixed point exactly. Regression of fuzz_dense_qp: the squared norm of
+  // the scaled row (entries 6.6e-166) underflowed to 0, the row counted as the zero row and
+  // Success came back 8.8e-12 over its bound.
+  const double t = 4.9001430754534832e-320, big = std::numeric_limits<double>::max();
+  MatX c(1, 2);
+  c << t, t;
+  const MatX h = t * MatX::Identity(2, 2);
+  const VecX g = VecX::Constant(2, t), lb = VecX::Constant(1, 0.0);
+  const VecX zfix = Eigen::Vector2d(2.0312046997787441, big);
+  Dqp qp({}, 2, 1);
+  ASSERT_EQ(qp.solve(h, g, c, lb, VecX::Constant(1, 1e-11), zfix, zfix).status, Status::Success);
+  const VecX z = qp.solution();
+  EXPECT_EQ(z(0), zfix(0));
+  EXPECT_EQ(z(1), big);
+  EXPECT_EQ(qp.solve(h, g, c, lb, VecX::Constant(1, 2 * t), zfix, zfix).status, Status::Infeasible);
+  EXPECT_TRUE(same_bits(qp.solution(), z));
 }
 
 // =======================================================================================
@@ -1453,6 +1482,34 @@ TEST(RtiNmpcAdversarial, NonPositiveOrNaNStepLengthIsRejected) {
     EXPECT_EQ(mpc.step(hover()).status, Status::InvalidInput);
     EXPECT_TRUE(same_bits(plan(mpc), before));
 #endif
+  }
+}
+
+TEST(RtiNmpcAdversarial, BoundChangedAfterPrepareTakesEffectAtTheNextPrepare) {
+  // Documented (RtiNmpc::ocp, docs/nmpc.md): feedback() solves the QP the last prepare()
+  // built. Lowering the thrust limit from 10 N to 2 N (below the hover thrust m g / 4 =
+  // 3.68 N) between prepare() and feedback() leaves the prepared limit 10 N in force: the
+  // hover plan keeps inputs above 2 N, within [0, 10]. The next prepare() applies 2 N to
+  // every input of the plan (to the QP's inequality tolerance 1e-8 max(1, 2)). A feedback
+  // that fails (NaN measurement) keeps the QP prepared: the retry needs no prepare().
+  QuadMpc mpc = make_mpc();
+  ASSERT_EQ(mpc.prepare(), Status::Success);
+  mpc.ocp().ubu.setConstant(2.0);
+  Quad::State bad = hover();
+  bad(0) = kNaN;
+  EXPECT_EQ(mpc.feedback(bad).status, Status::InvalidInput);
+  EXPECT_TRUE(mpc.prepared());
+  ASSERT_EQ(mpc.feedback(hover()).status, Status::Success);
+  double umax = 0;
+  for (Index k = 0; k < kMpcN; ++k) umax = std::max(umax, mpc.u(k).maxCoeff());
+  EXPECT_GT(umax, 2.5);
+  EXPECT_LE(umax, 10 + 1e-7);
+  mpc.shift();
+  ASSERT_EQ(mpc.prepare(), Status::Success);
+  ASSERT_EQ(mpc.feedback(hover()).status, Status::Success);
+  for (Index k = 0; k < kMpcN; ++k) {
+    EXPECT_LE(mpc.u(k).maxCoeff(), 2 + 2e-8) << k;
+    EXPECT_GE(mpc.u(k).minCoeff(), -1e-7) << k;
   }
 }
 

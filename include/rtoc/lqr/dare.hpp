@@ -174,7 +174,9 @@ struct DareResult {
   int iterations = 0;     ///< iterations of the last call (Schur: number of block swaps)
   /// relative residual `||A'PA - P - (A'PB+S)(R+B'PB)^-1(B'PA+S') + Q||_F / max(1, ||P||_F)`
   Scalar residual = std::numeric_limits<Scalar>::quiet_NaN();
-  /// closed-loop spectral radius rho(A - BK) (< 1 - 64 eps: closer to the unit circle is rejected); NaN when `verify_stability` is off
+  /// closed-loop spectral radius rho(A - BK) (< 1 - 64 eps: closer to the unit circle is
+  /// rejected; at or above 1 - sqrt(eps) only when the PBH test finds (A, B) stabilisable);
+  /// NaN when `verify_stability` is off
   Scalar spectral_radius = std::numeric_limits<Scalar>::quiet_NaN();
   /// estimate of the 1-norm condition number of R + B'PB (1 / LAPACK-style rcond)
   Scalar condition = std::numeric_limits<Scalar>::quiet_NaN();
@@ -445,6 +447,15 @@ class DareSolver {
       // (Doubling returned an indefinite P with rho = 1 - 1.1e-16 for an uncontrollable
       // mode there). failure_status() then runs the PBH test: NotStabilizable.
       if (!(rho < Scalar(1) - Scalar(64) * std::numeric_limits<Scalar>::epsilon())) return Status::NumericalFailure;
+      // Within sqrt(eps) of the unit circle a computed closed-loop mode does not tell a
+      // stable mode from an uncontrollable one on the circle moved by rounding (Schur gave
+      // rho = 1 - 1.45e-14 for an A with the uncontrollable eigenvalue 1 and weights
+      // spanning 1e-9..1e290, with lambda_min(P) = -2.9e290): the PBH test decides, with
+      // the edge of failure_status(), so that every method agrees (Iterative and Doubling
+      // fail there and consult it).
+      if (!(rho < Scalar(1) - std::sqrt(std::numeric_limits<Scalar>::epsilon())) &&
+          !dense_.stabilizable(settings_.rank_tolerance))
+        return Status::NotStabilizable;
     }
     return Status::Success;
   }

@@ -183,6 +183,9 @@ class RtiNmpc {
   }
 
   /// \brief The problem (mutable: references, weights, bounds; re-validated by prepare()).
+  /// A change takes effect at the next prepare(): feedback() solves the QP that the last
+  /// prepare() built, with the data of that moment (qp() shows it). To apply a new input
+  /// limit this tick, call prepare() again (or step()) before feedback().
   Ocp& ocp() noexcept { return ocp_; }
   /// \brief The problem (read-only).
   const Ocp& ocp() const noexcept { return ocp_; }

@@ -268,7 +268,19 @@ class DenseQp {
                           : 0;
         row_scale_(i) = std::ldexp(Scalar(1), e);
         row_inv_scale_(i) = std::ldexp(Scalar(1), -e);  // exact: b * (1/s) == b / s
-        row_norm_(i) = (c.row(i) * row_inv_scale_(i)).norm();  // of the scaled row
+        // Norm of the scaled row, computed relative to its largest entry: a row of
+        // subnormals keeps e = -max_exponent/2 and scaled entries down to ~1e-166, whose
+        // squares underflow to 0 -- such a row was taken for the zero row and its bounds
+        // were never enforced (fuzz_dense_qp finding of 2026-12-17: 4.9e-320 z with z_3
+        // fixed at DBL_MAX, Success at 8.8e-12 beyond the bound 9.8e-320).
+        const Scalar bs = big * row_inv_scale_(i);
+        Scalar ss(0);
+        if (bs > Scalar(0))
+          for (Index j = 0; j < n_; ++j) {
+            const Scalar t = c(i, j) * row_inv_scale_(i) / bs;
+            ss += t * t;
+          }
+        row_norm_(i) = bs * std::sqrt(ss);
         scaled_rows_ = scaled_rows_ || e != 0;
       }
       // A zero row is the constant 0: feasible iff lb <= 0 <= ub.
