@@ -5,6 +5,11 @@
 //   time / iteration   = one pass over the 10,000 ticks (divide by 1e4 for a tick);
 //   tick_median_ns, tick_p99_ns, tick_max_ns: per-tick steady_clock timings of one
 //     extra pass made before the timed loop (they include ~20 ns of clock overhead);
+//   tick_worst_ns, worst_over_median: the work-bound worst tick. Five more timed passes
+//     replay the same sequence (so each tick sees the same warm start); a tick's cost is
+//     its fastest of the five, which removes preemption and interrupts (a shared machine
+//     puts 10-25 ms into single ticks), and tick_worst_ns is the largest such cost, divided
+//     by their median in worst_over_median (issue target: <= 5).
 //   kkt_max: largest KKT residual over the pass (stationarity, primal, dual,
 //     complementarity) -- the accuracy certificate of every tick;
 //   iters_mean, iters_max: active-set changes per tick; fails: non-Success ticks.
@@ -35,26 +40,37 @@ constexpr int kTicks = 10000;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct TickStats {
-  double median = 0, p99 = 0, max = 0;
+  double median = 0, p99 = 0, max = 0, worst = 0, worst_ratio = 0;
 };
 
 template <class Step>
 TickStats time_ticks(Step&& step) {
-  std::vector<double> t(kTicks);
-  for (int k = 0; k < kTicks; ++k) {
-    const auto t0 = std::chrono::steady_clock::now();
-    step(k);
-    const auto t1 = std::chrono::steady_clock::now();
-    t[std::size_t(k)] = std::chrono::duration<double, std::nano>(t1 - t0).count();
+  constexpr int kReplays = 5;
+  std::vector<double> t(kTicks), best(kTicks, std::numeric_limits<double>::infinity());
+  for (int pass = 0; pass <= kReplays; ++pass) {
+    for (int k = 0; k < kTicks; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      step(k);
+      const auto t1 = std::chrono::steady_clock::now();
+      const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count();
+      if (pass == 0)
+        t[std::size_t(k)] = ns;
+      else
+        best[std::size_t(k)] = std::min(best[std::size_t(k)], ns);
+    }
   }
   std::sort(t.begin(), t.end());
-  return {t[kTicks / 2], t[std::size_t(kTicks * 0.99)], t.back()};
+  std::sort(best.begin(), best.end());
+  const double worst = best.back(), best_median = best[kTicks / 2];
+  return {t[kTicks / 2], t[std::size_t(kTicks * 0.99)], t.back(), worst, worst / best_median};
 }
 
 void report(benchmark::State& st, const TickStats& ts, double kkt, double iters, int iters_max, int fails) {
   st.counters["tick_median_ns"] = ts.median;
   st.counters["tick_p99_ns"] = ts.p99;
   st.counters["tick_max_ns"] = ts.max;
+  st.counters["tick_worst_ns"] = ts.worst;
+  st.counters["worst_over_median"] = ts.worst_ratio;
   st.counters["kkt_max"] = kkt;
   st.counters["iters_mean"] = iters;
   st.counters["iters_max"] = iters_max;

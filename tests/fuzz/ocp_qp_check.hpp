@@ -5,7 +5,8 @@
 // check_ocp_qp_success() recomputes, from the problem data and the solver's public
 // accessors only, what a Success of qp/ocp_qp_ipm.hpp promises (docs/qp.md,
 // "Termination"):
-//   |rx, ru|_inf <= tol_stationarity    * max(1, |q, r, z|)
+//   |rx, ru|_inf <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)   (T: the largest
+//                   term of the stationarity rows; bounded here by their |.|-sums)
 //   |rb|_inf     <= tol_equality        * max(1, |b|, |x0|)
 //   |rq|_inf     <= tol_inequality      * max(1, |finite bounds|)
 //   mu           <= tol_complementarity * max(1, |q, r, z|)
@@ -106,7 +107,33 @@ void check_ocp_qp_success(const Qp& qp, const Solver& solver, const char* who) {
   const auto& st = solver.settings();
   const Index n = qp.horizon(), nx = qp.nx(), nu = qp.nu(), ng = qp.ng(), nc = nx + nu + ng;
   const OcpScales sc = ocp_scales(qp);
-  const double tol_s = st.tol_stationarity * sc.stat, tol_e = st.tol_equality * sc.eq;
+  // The solver's rounding floor 8 eps T of the stationarity test, T = the largest of
+  // |Q x + S'u|, |R u + S x|, |E'pi - G'lam| at the solution (rows counted by the solver:
+  // rx at stage 0 only with x0 free). Each is at most the |.|-sum of its terms, so this
+  // bound of T errs on the side of the solver.
+  double tmax = 0;
+  for (Index k = 0; k <= n; ++k) {
+    const auto& s = qp[k];
+    const bool term = (k == n);
+    const VectorXd x = solver.x(k);
+    const VectorXd uk = term ? VectorXd::Zero(nu) : VectorXd(solver.u(k));
+    const VectorXd net = (solver.lam_lower(k) - solver.lam_upper(k)).cwiseAbs();
+    VectorXd tx = s.Q.cwiseAbs() * x.cwiseAbs(), cx = net.head(nx);
+    if (ng > 0) cx += s.C.transpose().cwiseAbs() * net.tail(ng);
+    if (k > 0) cx += solver.pi(k - 1).cwiseAbs();
+    if (!term) {
+      const VectorXd pi = solver.pi(k).cwiseAbs();
+      tx += s.S.transpose().cwiseAbs() * uk.cwiseAbs();
+      cx += s.A.transpose().cwiseAbs() * pi;
+      VectorXd tu = s.R.cwiseAbs() * uk.cwiseAbs() + s.S.cwiseAbs() * x.cwiseAbs();
+      VectorXd cu = net.segment(nx, nu) + s.B.transpose().cwiseAbs() * pi;
+      if (ng > 0) cu += s.D.transpose().cwiseAbs() * net.tail(ng);
+      tmax = std::max({tmax, max_abs(tu), max_abs(cu)});
+    }
+    if (k > 0 || !qp.x0_fixed) tmax = std::max({tmax, max_abs(tx), max_abs(cx)});
+  }
+  const double floor_s = std::isfinite(tmax) ? 8 * kEps * tmax * (1 + 1e-6) : 0.0;
+  const double tol_s = std::max(st.tol_stationarity * sc.stat, floor_s), tol_e = st.tol_equality * sc.eq;
   const double tol_i = st.tol_inequality * sc.ineq, tol_c = st.tol_complementarity * sc.stat;
 
   FUZZ_CHECK(info.iterations <= st.max_iterations, "%s: %d iterations > cap %d", who, info.iterations,

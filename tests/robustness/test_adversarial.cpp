@@ -627,15 +627,13 @@ TEST(RiccatiIpmAdversarial, ZeroInputWeightWithATerminalWeightIsTheDeadbeatLaw) 
 TEST(RiccatiIpmAdversarial, HugeInitialStateOfAFeasibleProblemIsNotInfeasible) {
   // States free, |u| <= 1, x0 = (s, s): every input sequence within the bounds is
   // feasible, so Status::Infeasible ("the constraints admit no solution") is wrong for
-  // every s; the optimum saturates u at -1 for large s. s = 1e6 is solved (reference:
-  // the bound binds, u_0 = -1 to the tolerance 1e-6, the IPM's relative 1e-8 on a problem
-  // of scale s). Before the Farkas test was made relative to the data scale
-  // max(|x0|, |b|, |bounds|), s = 1e8 was declared Infeasible after one iteration (an
-  // absolute 1/(n_z tol_infeasibility) threshold); s = 1e12 checks the invariance further
-  // up. Known and open: for s >= 1e8 the solve ends in MaxIterations, because the
-  // stationarity test is relative to the data (q, r, soft weights; here 1) and not to the
-  // size of the terms (|Q x| ~ s), so its rounding floor eps |Q x| N exceeds the tolerance.
-  std::vector<double> unsolved;
+  // every s; the optimum saturates u at -1 for large s (reference: the bound binds, u_0 =
+  // -1 to the tolerance 1e-6, the IPM's relative 1e-8 on a problem of scale s). Before the
+  // Farkas test was made relative to the data scale max(|x0|, |b|, |bounds|), s = 1e8 was
+  // declared Infeasible after one iteration (an absolute 1/(n_z tol_infeasibility)
+  // threshold). Before the stationarity test had its rounding floor 8 eps T (T the largest
+  // term |Q x|, |A'pi|, ... at the iterate; docs/qp.md), s >= 1e8 ended in MaxIterations:
+  // the residual floor eps |Q x| N (2.4e-7 at 1e8) was above the data-relative 1e-8.
   for (const double s : {1e6, 1e8, 1e12}) {
     SCOPED_TRACE(s);
     Qp qp = di_qp(10, 0, 1, 1, 1, s, s);
@@ -644,19 +642,9 @@ TEST(RiccatiIpmAdversarial, HugeInitialStateOfAFeasibleProblemIsNotInfeasible) {
       qp[k].ubu(0) = 1;
     }
     Ipm ipm({}, 10, 2, 1, 0);
-    const Status st = ipm.solve(qp).status;
-    EXPECT_NE(st, Status::Infeasible);
-    if (s > 1e6 && st == Status::MaxIterations) {
-      unsolved.push_back(s);
-      continue;
-    }
-    ASSERT_EQ(st, Status::Success);
+    ASSERT_EQ(ipm.solve(qp).status, Status::Success);
     EXPECT_NEAR(ipm.u(0)(0), -1, 1e-6);
   }
-  if (!unsolved.empty())
-    GTEST_SKIP() << "known: RiccatiIpm (qp/ocp_qp_ipm.hpp) ends the feasible QP with x0 = (s, s), s = " << unsolved[0]
-                 << (unsolved.size() > 1 ? " and larger" : "")
-                 << ", in MaxIterations (not Infeasible): stationarity tolerance relative to the data, not to |Q x|";
 }
 
 // =======================================================================================

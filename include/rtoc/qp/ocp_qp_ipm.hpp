@@ -38,7 +38,11 @@
 /// sigma = (mu_aff/mu)^3) differ only in right-hand sides and reuse it.
 ///
 /// Termination on scaled residuals (all infinity norms):
-/// `|rx, ru, rs| <= tol_stationarity * max(1, |q, r, z|)`,
+/// `|rx, ru, rs| <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)`, where the
+/// rounding floor `T` is the largest term of the stationarity rows at the iterate,
+/// `|Q x + S'u|, |R u + S x|, |E'pi - G'lam|` (the parts of rx, ru): below 8 eps T a
+/// residual is rounding (x0 = (1e8, 1e8) gives |Q x| ~ 1e8 and a residual floor 2.4e-7,
+/// above 1e-8 max(1, |q, r|) = 1e-8, and ended in MaxIterations without it),
 /// `|rb| <= tol_equality * max(1, |b|, |x0|)`, `|rq| <= tol_inequality * max(1, |finite bounds|)`,
 /// `mu <= tol_complementarity * max(1, |q, r, z|)`.
 ///
@@ -482,7 +486,7 @@ class OcpQpIpm {
 
   /// All residuals, their norms in info_, and mu (returned).
   Scalar residuals(const Qp& qp) {
-    Scalar rs = 0, re = 0, ri = 0, comp = 0;
+    Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
@@ -514,6 +518,8 @@ class OcpQpIpm {
         w.ru.noalias() += s.R * z.u;
         w.ru.noalias() += s.S * z.x;
         w.ru += s.r;
+        // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
+        terms = std::max({terms, inf_norm(w.cu), inf_norm(w.ru - w.cu - s.r)});
         w.rb = s.b - it_[idx(k + 1)].x;
         w.rb.noalias() += s.A * z.x;
         w.rb.noalias() += s.B * z.u;
@@ -523,11 +529,16 @@ class OcpQpIpm {
         w.cu.setZero();
         w.ru.setZero();
       }
-      if (k > 0 || !qp.x0_fixed) rs = std::max(rs, inf_norm(w.rx));
+      if (k > 0 || !qp.x0_fixed) {
+        rs = std::max(rs, inf_norm(w.rx));
+        terms = std::max({terms, inf_norm(w.cx), inf_norm(w.rx - w.cx - s.q)});
+      }
       rs = std::max(rs, std::max(inf_norm(w.rsl), inf_norm(w.rsu)));
       ri = std::max(ri, std::max(inf_norm(w.rql), inf_norm(w.rqu)));
     }
     info_.res_stationarity = rs;
+    // A non-finite term leaves no floor (the residual test then decides alone).
+    stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
     info_.res_equality = re;
     info_.res_inequality = ri;
     const Scalar mu = m_ > 0 ? comp / Scalar(m_) : Scalar(0);
@@ -536,7 +547,7 @@ class OcpQpIpm {
   }
 
   bool converged() const {
-    return info_.res_stationarity <= settings_.tol_stationarity * scale_stat_ &&
+    return info_.res_stationarity <= std::max(settings_.tol_stationarity * scale_stat_, stat_floor_) &&
            info_.res_equality <= settings_.tol_equality * scale_eq_ &&
            info_.res_inequality <= settings_.tol_inequality * scale_ineq_ &&
            info_.res_complementarity <= settings_.tol_complementarity * scale_stat_;
@@ -807,6 +818,7 @@ class OcpQpIpm {
   Index n_, nx_, nu_, ng_;
   Index m_ = 0;
   Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
+  Scalar stat_floor_ = 0;  // 8 eps T of the last residuals() (file comment)
   bool has_solution_ = false;
   /// \endcond
 };
