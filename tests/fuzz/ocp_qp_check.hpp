@@ -109,8 +109,9 @@ void check_ocp_qp_success(const Qp& qp, const Solver& solver, const char* who) {
   const OcpScales sc = ocp_scales(qp);
   // The solver's rounding floor 8 eps T of the stationarity test, T = the largest of
   // |Q x + S'u|, |R u + S x|, |E'pi - G'lam| at the solution (rows counted by the solver:
-  // rx at stage 0 only with x0 free). Each is at most the |.|-sum of its terms, so this
-  // bound of T errs on the side of the solver.
+  // rx at stage 0 only with x0 free) and max(1, |C|, |D|) max(|lam_l|, |lam_u|) per stage.
+  // Each of the first is at most the |.|-sum of its terms, so this bound of T errs on the
+  // side of the solver.
   double tmax = 0;
   for (Index k = 0; k <= n; ++k) {
     const auto& s = qp[k];
@@ -131,6 +132,13 @@ void check_ocp_qp_success(const Qp& qp, const Solver& solver, const char* who) {
       tmax = std::max({tmax, max_abs(tu), max_abs(cu)});
     }
     if (k > 0 || !qp.x0_fixed) tmax = std::max({tmax, max_abs(tx), max_abs(cx)});
+    // max(1, |C|, |D|) max(|lam_l|, |lam_u|), as the solver adds it at every stage.
+    double gmax = 1;
+    if (ng > 0) {
+      gmax = std::max(gmax, max_abs(s.C));
+      if (!term) gmax = std::max(gmax, max_abs(s.D));
+    }
+    tmax = std::max(tmax, gmax * std::max(max_abs(solver.lam_lower(k)), max_abs(solver.lam_upper(k))));
   }
   const double floor_s = std::isfinite(tmax) ? 8 * kEps * tmax * (1 + 1e-6) : 0.0;
   const double tol_s = std::max(st.tol_stationarity * sc.stat, floor_s), tol_e = st.tol_equality * sc.eq;

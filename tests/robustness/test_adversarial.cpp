@@ -583,17 +583,17 @@ TEST(RiccatiIpmAdversarial, DuplicatedAndScaledEqualityRowsGiveTheConstraintDete
 TEST(RiccatiIpmAdversarial, DuplicatedAndScaledEqualityRowsConvergeAtATightTolerance) {
   // The same three equality rows at tolerance 1e-12: the single row converges in 6
   // iterations; the duplicated problem, whose multipliers are not unique (any split of
-  // lam over the copies), has the same solution and should too. Observed: MaxIterations
-  // after 50 iterations with the stationarity residual growing (0.85; 1.7e45 after 200).
+  // lam over the copies), has the same solution and must too. Both sides of each copy
+  // carry a multiplier growing like mu / t, so lam_l - lam_u rounds at eps |lam| times the
+  // row entries (1e3): the stationarity test's rounding floor 8 eps T counts that term
+  // (docs/qp.md). Before it, the residual stalled at 5e-12 and then grew (0.85 after 50
+  // iterations, 1.7e45 after 200): MaxIterations. Reference: the closed form, to the
+  // primal residual tol max(1, |bounds|) = 1e-10 carried over N = 3 stages.
   const std::vector<double> u_ref = row_pinned_inputs(-0.1);
   Ipm one(tight(1e-12), 3, 2, 1, 1), three(tight(1e-12), 3, 2, 1, 3);
   ASSERT_EQ(one.solve(row_qp(1, 1, -0.1, -0.1)).status, Status::Success);
-  const Status st = three.solve(row_qp(3, 1, -0.1, -0.1)).status;
-  if (st == Status::MaxIterations)
-    GTEST_SKIP() << "known: RiccatiIpm (qp/ocp_qp_ipm.hpp) diverges on duplicated + 1e3-scaled equality rows "
-                    "at tolerance 1e-12 (MaxIterations, res_stationarity "
-                 << three.info().res_stationarity << ")";
-  ASSERT_EQ(st, Status::Success);
+  ASSERT_EQ(three.solve(row_qp(3, 1, -0.1, -0.1)).status, Status::Success);
+  EXPECT_LE(three.info().iterations, 20);
   for (Index k = 0; k < 3; ++k) EXPECT_NEAR(three.u(k)(0), u_ref[std::size_t(k)], 3 * 1e-12 * 100) << k;
 }
 

@@ -40,9 +40,12 @@
 /// Termination on scaled residuals (all infinity norms):
 /// `|rx, ru, rs| <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)`, where the
 /// rounding floor `T` is the largest term of the stationarity rows at the iterate,
-/// `|Q x + S'u|, |R u + S x|, |E'pi - G'lam|` (the parts of rx, ru): below 8 eps T a
-/// residual is rounding (x0 = (1e8, 1e8) gives |Q x| ~ 1e8 and a residual floor 2.4e-7,
-/// above 1e-8 max(1, |q, r|) = 1e-8, and ended in MaxIterations without it),
+/// `|Q x + S'u|, |R u + S x|, |E'pi - G'lam|` (the parts of rx, ru) and
+/// `max(1, |C|, |D|) max(|lam_l|, |lam_u|)` per stage (lam_l - lam_u rounds at the size of
+/// either side): below 8 eps T a residual is rounding (x0 = (1e8, 1e8) gives |Q x| ~ 1e8
+/// and a residual floor 2.4e-7, above 1e-8 max(1, |q, r|) = 1e-8, and ended in
+/// MaxIterations without it; duplicated equality rows let both sides' multipliers grow
+/// without bound, and diverged at tolerance 1e-12),
 /// `|rb| <= tol_equality * max(1, |b|, |x0|)`, `|rq| <= tol_inequality * max(1, |finite bounds|)`,
 /// `mu <= tol_complementarity * max(1, |q, r, z|)`.
 ///
@@ -501,6 +504,19 @@ class OcpQpIpm {
               z.s_l.cwiseProduct(z.ls_l).dot(w.msl) + z.s_u.cwiseProduct(z.ls_u).dot(w.msu);
       // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u).
       w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier
+      {
+        // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
+        // |lam_u|), times the row entries; on an equality row (lb = ub) both sides grow like
+        // mu / t while their difference stays bounded.
+        Scalar gmax(1);
+        if constexpr (NG != 0) {
+          if (ng_ > 0) {
+            gmax = std::max(gmax, Scalar(s.C.cwiseAbs().maxCoeff()));
+            if (!term && nu_ > 0) gmax = std::max(gmax, Scalar(s.D.cwiseAbs().maxCoeff()));
+          }
+        }
+        terms = std::max(terms, gmax * std::max(inf_norm(z.lam_l), inf_norm(z.lam_u)));
+      }
       w.cx = -w.dv.head(nx_);
       if constexpr (NG != 0) w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
       if (k > 0) w.cx -= it_[idx(k - 1)].pi;
