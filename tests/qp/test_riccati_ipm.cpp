@@ -743,25 +743,36 @@ TEST(RiccatiIpmSizes, FixedAndDynamicGiveTheSameSolution) {
   EXPECT_GT(fi.iterations, 2);  // the bounds are active: a real IPM run, not one step
 }
 
-TEST(RiccatiIpmFloat, WellScaledProblemMatchesDouble) {
+TEST(RiccatiIpmFloat, WellScaledProblemMatchesDoubleAtTheSameTolerance) {
   rtoc::OcpQp<float, 4, 1, 0, 30> fq;
   cartpole_like(fq);
   rtoc::OcpQp<double, 4, 1, 0, 30> dq;
   cartpole_like(dq);
-  rtoc::OcpQpIpmSettings<float> fset;
   // 1e-5 relative tolerances: ~100 float epsilons, what single precision can certify.
+  // The double reference runs at the same tolerances: the two then follow the same iterate
+  // sequence and differ by round-off only. (Against a 1e-8 double solution they differ by
+  // the 1e-5 stop itself: 3.6e-2 at stage 18 for either precision, where the state bound
+  // |x_0| <= 0.5 is nearly weakly active; that measures the tolerance, not float.)
+  rtoc::OcpQpIpmSettings<float> fset;
   fset.tol_stationarity = fset.tol_equality = fset.tol_inequality = fset.tol_complementarity = 1e-5f;
+  rtoc::OcpQpIpmSettings<double> dset;
+  dset.tol_stationarity = dset.tol_equality = dset.tol_inequality = dset.tol_complementarity = 1e-5;
   rtoc::RiccatiIpm<float, 4, 1, 0, 30> fs(fset);
-  rtoc::RiccatiIpm<double, 4, 1, 0, 30> ds;
-  ASSERT_EQ(fs.solve(fq).status, Status::Success);
-  ASSERT_EQ(ds.solve(dq).status, Status::Success);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> ds(dset);
+  const auto& fi = fs.solve(fq);
+  const auto& di = ds.solve(dq);
+  ASSERT_EQ(fi.status, Status::Success);
+  ASSERT_EQ(di.status, Status::Success);
+  EXPECT_EQ(fi.iterations, di.iterations);
+  EXPECT_GT(fi.iterations, 2);  // the bounds are active: a real IPM run
   double e = 0;
   for (Index k = 0; k < 30; ++k) {
     e = std::max(e, (fs.x(k).cast<double>() - ds.x(k)).lpNorm<Eigen::Infinity>());
     e = std::max(e, (fs.u(k).cast<double>() - ds.u(k)).lpNorm<Eigen::Infinity>());
   }
-  // 1e-3: float round-off (6e-8) amplified by the KKT conditioning (~1e3) plus the 1e-5 stop.
-  EXPECT_LE(e, 1e-3);
+  // 1e-5: float round-off (6e-8 relative on O(1) values) amplified by the KKT
+  // conditioning over six iterations (measured 4.5e-7; 1e-5 allows 20x that).
+  EXPECT_LE(e, 1e-5);
 }
 
 TEST(RiccatiIpmWarmStart, PrimalDualWarmStartFromTheSolutionConvergesFasterToTheSameSolution) {

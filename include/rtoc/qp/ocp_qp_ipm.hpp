@@ -36,11 +36,17 @@
 /// The factorisation (everything that depends on W) is computed once per iteration; the
 /// predictor (rc = t lam) and corrector (rc = t lam + dt_aff dlam_aff - sigma mu,
 /// sigma = (mu_aff/mu)^3) differ only in right-hand sides and reuse it.
+/// Passes per iteration: residuals() (residuals, mu, W and the backend's wx, wu, wg),
+/// factorize, newton_direction() twice (right-hand side, backend solve, recovery with the
+/// step-to-boundary ratio; the corrector reads the affine direction in place), mu_after(),
+/// update(). Every elementwise loop runs over the rows with a finite side only
+/// (`Work::rows`, listed by setup()); the other rows keep placeholders no pass reads.
 ///
 /// Termination on scaled residuals (all infinity norms):
 /// `|rx, ru, rs| <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)`, where the
 /// rounding floor `T` is the largest term of the stationarity rows at the iterate,
-/// `|Q x + S'u|, |R u + S x|, |E'pi - G'lam|` (the parts of rx, ru) and
+/// `|Q x + S'u|, |R u + S x|, |E'pi - G'lam|` (the parts of rx, ru), `|pi_{k-1}|` (a term
+/// of rx whose sum with A'pi_k cancels near a smooth optimum) and
 /// `max(1, |C|, |D|) max(|lam_l|, |lam_u|)` per stage (lam_l - lam_u rounds at the size of
 /// either side): below 8 eps T a residual is rounding (x0 = (1e8, 1e8) gives |Q x| ~ 1e8
 /// and a residual floor 2.4e-7, above 1e-8 max(1, |q, r|) = 1e-8, and ended in
@@ -159,7 +165,9 @@ struct OcpIpmWork {
   Vec<Scalar, NC> rcl, rcu, rcsl, rcsu;               // complementarity right-hand sides
   Vec<Scalar, NC> wl, wuu, wsl, wsu, gl, gu, rhol, rhou;  // elimination quantities
   Vec<Scalar, NC> dv, dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
-  Vec<Scalar, NC> alam_l, alam_u, at_l, at_u, as_l, as_u, als_l, als_u;  // affine direction
+  Eigen::Matrix<Index, NC, 1> rows;  // the first nrows entries: rows with a finite side
+  Index nrows = 0;
+  Scalar gmax = 1;                   // max(1, |C|, |D|) (rounding floor of stationarity)
   OcpIpmWork(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
              Index ng = (NG == Dynamic ? 0 : NG))
       : wx(Vec<Scalar, NX>::Zero(nx)), hx(wx), rx(wx), rb(wx), dx(wx), dpi(wx), cx(wx),
@@ -168,8 +176,8 @@ struct OcpIpmWork {
         ml(Vec<Scalar, NC>::Zero(nx + nu + ng)), mu(ml), msl(ml), msu(ml), lb(ml), ub(ml), v(ml),
         rql(ml), rqu(ml), rsl(ml), rsu(ml), rcl(ml), rcu(ml), rcsl(ml), rcsu(ml), wl(ml), wuu(ml),
         wsl(ml), wsu(ml), gl(ml), gu(ml), rhol(ml), rhou(ml), dv(ml), dlam_l(ml), dlam_u(ml),
-        dt_l(ml), dt_u(ml), ds_l(ml), ds_u(ml), dls_l(ml), dls_u(ml), alam_l(ml), alam_u(ml),
-        at_l(ml), at_u(ml), as_l(ml), as_u(ml), als_l(ml), als_u(ml) {}
+        dt_l(ml), dt_u(ml), ds_l(ml), ds_u(ml), dls_l(ml), dls_u(ml),
+        rows(Eigen::Matrix<Index, NC, 1>::Zero(nx + nu + ng)) {}
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
 
@@ -260,8 +268,8 @@ class OcpQpIpm {
         info_.status = Status::MaxIterations;
         return info_;
       }
-      // One factorisation per iteration, shared by predictor and corrector.
-      barrier_hessian(qp);
+      // One factorisation per iteration (of the barrier Hessian residuals() left in
+      // wx, wu, wg), shared by predictor and corrector.
       const Status fs = backend_.factorize(qp, work_, qp.x0_fixed, settings_.reg_primal);
       ++info_.iterations;
       if (fs != Status::Success) {
@@ -269,20 +277,18 @@ class OcpQpIpm {
         return info_;
       }
       // Predictor (affine scaling): rc = t lam.
-      complementarity_rhs(Scalar(0), Scalar(0), false);
-      newton_direction(qp);
+      const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
       Scalar alpha = Scalar(1);
       if (m_ > 0) {
-        const Scalar alpha_aff = max_step();
         const Scalar mu_aff = mu_after(alpha_aff);
         const Scalar ratio = std::max(Scalar(0), mu_aff / mu);
         const Scalar sigma = ratio * ratio * ratio;
         info_.sigma = sigma;
-        save_affine();
-        // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu (same factorisation).
-        complementarity_rhs(sigma, mu, true);
-        newton_direction(qp);
-        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * max_step());
+        // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu (same factorisation). The
+        // centring target is floored at a tenth of the complementarity tolerance: driving
+        // mu far below what termination needs only inflates W = lam/t and the round-off.
+        const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
+        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
       }
       info_.step_primal = info_.step_dual = alpha;
       update(alpha);
@@ -398,6 +404,7 @@ class OcpQpIpm {
       w.ub.segment(nx_, nu_) = s.ubu;
       w.lb.tail(ng_) = s.lg;
       w.ub.tail(ng_) = s.ug;
+      w.nrows = 0;
       for (Index i = 0; i < nx_ + nu_ + ng_; ++i) {
         bool active = true;
         if (i < nx_ && k == 0 && qp.x0_fixed) active = false;  // x0 eliminated
@@ -410,6 +417,7 @@ class OcpQpIpm {
         w.mu(i) = has_u ? Scalar(1) : Scalar(0);
         w.msl(i) = soft_l ? Scalar(1) : Scalar(0);
         w.msu(i) = soft_u ? Scalar(1) : Scalar(0);
+        if (has_l || has_u) w.rows(w.nrows++) = i;
         if (!has_l) w.lb(i) = 0;
         if (!has_u) w.ub(i) = 0;
         if (has_l) ineq = std::max(ineq, Scalar(std::abs(w.lb(i))));
@@ -417,6 +425,13 @@ class OcpQpIpm {
         m_ += Index(has_l) + Index(has_u) + Index(soft_l) + Index(soft_u);
         if (soft_l) stat = std::max(stat, Scalar(s.zl(i)));
         if (soft_u) stat = std::max(stat, Scalar(s.zu(i)));
+      }
+      w.gmax = Scalar(1);
+      if constexpr (NG != 0) {
+        if (ng_ > 0) {
+          w.gmax = std::max(w.gmax, Scalar(s.C.cwiseAbs().maxCoeff()));
+          if (!term && nu_ > 0) w.gmax = std::max(w.gmax, Scalar(s.D.cwiseAbs().maxCoeff()));
+        }
       }
       stat = std::max(stat, Scalar(s.q.template lpNorm<Eigen::Infinity>()));
       if (!term) {
@@ -487,7 +502,8 @@ class OcpQpIpm {
     }
   }
 
-  /// All residuals, their norms in info_, and mu (returned).
+  /// All residuals, their norms in info_, the barrier Hessian handed to the backend
+  /// (W, Ws, wx, wu, wg: they depend on the iterate only) and mu (returned).
   Scalar residuals(const Qp& qp) {
     Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
     for (Index k = 0; k <= n_; ++k) {
@@ -496,61 +512,85 @@ class OcpQpIpm {
       Work& w = work_[idx(k)];
       const bool term = (k == n_);
       row_values(qp, k, z, w.v);
-      w.rql = w.ml.cwiseProduct(w.v - w.lb + z.s_l - z.t_l);
-      w.rqu = w.mu.cwiseProduct(w.ub - w.v + z.s_u - z.t_u);
-      w.rsl = w.msl.cwiseProduct(s.Zl.cwiseProduct(z.s_l) + s.zl - z.lam_l - z.ls_l);
-      w.rsu = w.msu.cwiseProduct(s.Zu.cwiseProduct(z.s_u) + s.zu - z.lam_u - z.ls_u);
-      comp += z.t_l.cwiseProduct(z.lam_l).dot(w.ml) + z.t_u.cwiseProduct(z.lam_u).dot(w.mu) +
-              z.s_l.cwiseProduct(z.ls_l).dot(w.msl) + z.s_u.cwiseProduct(z.ls_u).dot(w.msu);
-      // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u).
-      w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier
-      {
-        // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
-        // |lam_u|), times the row entries; on an equality row (lb = ub) both sides grow like
-        // mu / t while their difference stays bounded.
-        Scalar gmax(1);
-        if constexpr (NG != 0) {
-          if (ng_ > 0) {
-            gmax = std::max(gmax, Scalar(s.C.cwiseAbs().maxCoeff()));
-            if (!term && nu_ > 0) gmax = std::max(gmax, Scalar(s.D.cwiseAbs().maxCoeff()));
+      // Inequality residuals, complementarity and barrier Hessian of the listed rows only
+      // (rows without a finite side hold placeholders that no pass reads).
+      Scalar lam_max = 0;
+      w.dv.setZero();  // scratch: Weff_l + Weff_u
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        Scalar el = 0, eu = 0;
+        if (w.ml(i) > 0) {
+          w.rql(i) = w.v(i) - w.lb(i) + z.s_l(i) - z.t_l(i);
+          acc_abs(ri, w.rql(i));
+          acc_abs(lam_max, z.lam_l(i));
+          comp += z.t_l(i) * z.lam_l(i);
+          w.wl(i) = el = z.lam_l(i) / z.t_l(i);
+          if (w.msl(i) > 0) {
+            w.rsl(i) = s.Zl(i) * z.s_l(i) + s.zl(i) - z.lam_l(i) - z.ls_l(i);
+            acc_abs(rs, w.rsl(i));
+            comp += z.s_l(i) * z.ls_l(i);
+            w.wsl(i) = s.Zl(i) + el + z.ls_l(i) / z.s_l(i);
+            el -= el * el / w.wsl(i);
           }
         }
-        terms = std::max(terms, gmax * std::max(inf_norm(z.lam_l), inf_norm(z.lam_u)));
+        if (w.mu(i) > 0) {
+          w.rqu(i) = w.ub(i) - w.v(i) + z.s_u(i) - z.t_u(i);
+          acc_abs(ri, w.rqu(i));
+          acc_abs(lam_max, z.lam_u(i));
+          comp += z.t_u(i) * z.lam_u(i);
+          w.wuu(i) = eu = z.lam_u(i) / z.t_u(i);
+          if (w.msu(i) > 0) {
+            w.rsu(i) = s.Zu(i) * z.s_u(i) + s.zu(i) - z.lam_u(i) - z.ls_u(i);
+            acc_abs(rs, w.rsu(i));
+            comp += z.s_u(i) * z.ls_u(i);
+            w.wsu(i) = s.Zu(i) + eu + z.ls_u(i) / z.s_u(i);
+            eu -= eu * eu / w.wsu(i);
+          }
+        }
+        w.dv(i) = el + eu;
       }
+      w.wx = w.dv.head(nx_);
+      w.wu = w.dv.segment(nx_, nu_);
+      w.wg = w.dv.tail(ng_);
+      // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
+      // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
+      // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
+      acc_abs(terms, w.gmax * lam_max);
+      // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu are scratch
+      // here (Q x + S'u, R u + S x) and get the Newton right-hand side in newton_direction().
+      w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier (0 on unlisted rows)
       w.cx = -w.dv.head(nx_);
       if constexpr (NG != 0) w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
       if (k > 0) w.cx -= it_[idx(k - 1)].pi;
-      w.rx = w.cx;
-      w.rx.noalias() += s.Q * z.x;
-      w.rx += s.q;
+      mul(w.hx, s.Q, z.x);
       if (!term) {
-        w.cx.noalias() += s.A.transpose() * z.pi;
-        w.rx.noalias() += s.A.transpose() * z.pi;
-        w.rx.noalias() += s.S.transpose() * z.u;
+        mul_add(w.cx, s.A.transpose(), z.pi);
+        mul_add(w.hx, s.S.transpose(), z.u);
         w.cu = -w.dv.segment(nx_, nu_);
         if constexpr (NG != 0) w.cu.noalias() -= s.D.transpose() * w.dv.tail(ng_);
-        w.cu.noalias() += s.B.transpose() * z.pi;
-        w.ru = w.cu;
-        w.ru.noalias() += s.R * z.u;
-        w.ru.noalias() += s.S * z.x;
-        w.ru += s.r;
+        mul_add(w.cu, s.B.transpose(), z.pi);
+        mul(w.hu, s.R, z.u);
+        mul_add(w.hu, s.S, z.x);
+        w.ru = w.cu + w.hu + s.r;
         // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
-        terms = std::max({terms, inf_norm(w.cu), inf_norm(w.ru - w.cu - s.r)});
+        terms = std::max({terms, inf_norm(w.cu), inf_norm(w.hu)});
         w.rb = s.b - it_[idx(k + 1)].x;
-        w.rb.noalias() += s.A * z.x;
-        w.rb.noalias() += s.B * z.u;
+        mul_add(w.rb, s.A, z.x);
+        mul_add(w.rb, s.B, z.u);
         rs = std::max(rs, inf_norm(w.ru));
         re = std::max(re, inf_norm(w.rb));
       } else {
         w.cu.setZero();
         w.ru.setZero();
       }
+      w.rx = w.cx + w.hx + s.q;
       if (k > 0 || !qp.x0_fixed) {
         rs = std::max(rs, inf_norm(w.rx));
-        terms = std::max({terms, inf_norm(w.cx), inf_norm(w.rx - w.cx - s.q)});
+        terms = std::max({terms, inf_norm(w.cx), inf_norm(w.hx)});
+        // pi_{k-1} is a term of rx by itself: E'pi = A'pi_k - pi_{k-1} cancels to a small
+        // difference near a smooth optimum, while its rounding is eps |pi_{k-1}|.
+        if (k > 0) terms = std::max(terms, inf_norm(it_[idx(k - 1)].pi));
       }
-      rs = std::max(rs, std::max(inf_norm(w.rsl), inf_norm(w.rsu)));
-      ri = std::max(ri, std::max(inf_norm(w.rql), inf_norm(w.rqu)));
     }
     info_.res_stationarity = rs;
     // A non-finite term leaves no floor (the residual test then decides alone).
@@ -576,7 +616,17 @@ class OcpQpIpm {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
       const Work& w = work_[idx(k)];
-      cert += w.lb.dot(z.lam_l.cwiseProduct(w.ml)) - w.ub.dot(z.lam_u.cwiseProduct(w.mu));
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        if (w.ml(i) > 0) {
+          cert += w.lb(i) * z.lam_l(i);
+          if (w.msl(i) > 0) acc_abs(h, z.lam_l(i) + z.ls_l(i));
+        }
+        if (w.mu(i) > 0) {
+          cert -= w.ub(i) * z.lam_u(i);
+          if (w.msu(i) > 0) acc_abs(h, z.lam_u(i) + z.ls_u(i));
+        }
+      }
       if (k < n_) {
         cert += s.b.dot(z.pi);
         h = std::max(h, inf_norm(w.cu));
@@ -587,90 +637,53 @@ class OcpQpIpm {
       } else {
         h = std::max(h, inf_norm(w.cx));
       }
-      for (Index i = 0; i < w.v.size(); ++i) {
-        if (w.msl(i) > 0) h = std::max(h, Scalar(std::abs(z.lam_l(i) + z.ls_l(i))));
-        if (w.msu(i) > 0) h = std::max(h, Scalar(std::abs(z.lam_u(i) + z.ls_u(i))));
-      }
     }
     return cert > 0 && h * std::max(scale_eq_, scale_ineq_) <= settings_.tol_infeasibility * cert;
   }
 
-  /// W, Ws and the diagonal additions wx, wu, wg handed to the backend.
-  void barrier_hessian(const Qp& qp) {
-    for (Index k = 0; k <= n_; ++k) {
-      const Iterate& z = it_[idx(k)];
-      Work& w = work_[idx(k)];
-      w.wl = w.ml.cwiseProduct(z.lam_l.cwiseQuotient(z.t_l));
-      w.wuu = w.mu.cwiseProduct(z.lam_u.cwiseQuotient(z.t_u));
-      w.dv.setZero();  // scratch: Weff_l + Weff_u
-      for (Index i = 0; i < w.v.size(); ++i) {
-        Scalar el = w.wl(i), eu = w.wuu(i);
-        if (w.msl(i) > 0) {
-          w.wsl(i) = qp[k].Zl(i) + w.wl(i) + z.ls_l(i) / z.s_l(i);
-          el = w.wl(i) - w.wl(i) * w.wl(i) / w.wsl(i);
-        } else {
-          w.wsl(i) = 1;
-        }
-        if (w.msu(i) > 0) {
-          w.wsu(i) = qp[k].Zu(i) + w.wuu(i) + z.ls_u(i) / z.s_u(i);
-          eu = w.wuu(i) - w.wuu(i) * w.wuu(i) / w.wsu(i);
-        } else {
-          w.wsu(i) = 1;
-        }
-        w.dv(i) = el + eu;
-      }
-      w.wx = w.dv.head(nx_);
-      w.wu = w.dv.segment(nx_, nu_);
-      w.wg = w.dv.tail(ng_);
-    }
-  }
-
-  /// Complementarity right-hand sides rc (predictor: t lam; corrector: + dt dlam - sigma mu).
-  void complementarity_rhs(Scalar sigma, Scalar mu, bool corrector) {
-    // Centring target floored at a tenth of the complementarity tolerance: driving mu far
-    // below what termination needs only inflates W = lam/t and the round-off of the step.
-    const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
-    for (Index k = 0; k <= n_; ++k) {
-      const Iterate& z = it_[idx(k)];
-      Work& w = work_[idx(k)];
-      w.rcl = z.t_l.cwiseProduct(z.lam_l);
-      w.rcu = z.t_u.cwiseProduct(z.lam_u);
-      w.rcsl = z.s_l.cwiseProduct(z.ls_l);
-      w.rcsu = z.s_u.cwiseProduct(z.ls_u);
-      if (corrector) {
-        w.rcl.array() += w.at_l.array() * w.alam_l.array() - smu;
-        w.rcu.array() += w.at_u.array() * w.alam_u.array() - smu;
-        w.rcsl.array() += w.as_l.array() * w.als_l.array() - smu;
-        w.rcsu.array() += w.as_u.array() * w.als_u.array() - smu;
-      }
-      w.rcl = w.rcl.cwiseProduct(w.ml);
-      w.rcu = w.rcu.cwiseProduct(w.mu);
-      w.rcsl = w.rcsl.cwiseProduct(w.msl);
-      w.rcsu = w.rcsu.cwiseProduct(w.msu);
-    }
-  }
-
-  /// Right-hand side from the residuals, backend solve, recovery of the inequality directions.
-  void newton_direction(const Qp& qp) {
+  /// Newton direction for the complementarity targets rc (predictor: rc = t lam;
+  /// corrector: rc = t lam + dt_aff dlam_aff - smu, with the affine direction still in the
+  /// d* vectors): right-hand side, backend solve, recovery of the inequality directions.
+  /// \return the largest alpha in (0, 1] keeping t, lam, s, ls >= 0 along the direction
+  Scalar newton_direction(const Qp& qp, bool corrector, Scalar smu) {
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
       Work& w = work_[idx(k)];
       // g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws.
-      w.gl = w.ml.cwiseProduct((w.rcl + z.lam_l.cwiseProduct(w.rql)).cwiseQuotient(z.t_l));
-      w.gu = w.mu.cwiseProduct((w.rcu + z.lam_u.cwiseProduct(w.rqu)).cwiseQuotient(z.t_u));
-      w.rhol.setZero();
-      w.rhou.setZero();
-      w.dv = w.gl - w.gu;  // scratch: geff_l - geff_u
-      for (Index i = 0; i < w.v.size(); ++i) {
-        if (w.msl(i) > 0) {
-          w.rhol(i) = w.rsl(i) + w.gl(i) + w.rcsl(i) / z.s_l(i);
-          w.dv(i) -= w.wl(i) * w.rhol(i) / w.wsl(i);
+      w.dv.setZero();  // scratch: geff_l - geff_u
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        Scalar d = 0;
+        if (w.ml(i) > 0) {
+          Scalar rc = z.t_l(i) * z.lam_l(i);
+          if (corrector) rc += w.dt_l(i) * w.dlam_l(i) - smu;
+          w.rcl(i) = rc;
+          w.gl(i) = (rc + z.lam_l(i) * w.rql(i)) / z.t_l(i);
+          d = w.gl(i);
+          if (w.msl(i) > 0) {
+            Scalar rcs = z.s_l(i) * z.ls_l(i);
+            if (corrector) rcs += w.ds_l(i) * w.dls_l(i) - smu;
+            w.rcsl(i) = rcs;
+            w.rhol(i) = w.rsl(i) + w.gl(i) + rcs / z.s_l(i);
+            d -= w.wl(i) * w.rhol(i) / w.wsl(i);
+          }
         }
-        if (w.msu(i) > 0) {
-          w.rhou(i) = w.rsu(i) + w.gu(i) + w.rcsu(i) / z.s_u(i);
-          w.dv(i) += w.wuu(i) * w.rhou(i) / w.wsu(i);
+        if (w.mu(i) > 0) {
+          Scalar rc = z.t_u(i) * z.lam_u(i);
+          if (corrector) rc += w.dt_u(i) * w.dlam_u(i) - smu;
+          w.rcu(i) = rc;
+          w.gu(i) = (rc + z.lam_u(i) * w.rqu(i)) / z.t_u(i);
+          d -= w.gu(i);
+          if (w.msu(i) > 0) {
+            Scalar rcs = z.s_u(i) * z.ls_u(i);
+            if (corrector) rcs += w.ds_u(i) * w.dls_u(i) - smu;
+            w.rcsu(i) = rcs;
+            w.rhou(i) = w.rsu(i) + w.gu(i) + rcs / z.s_u(i);
+            d += w.wuu(i) * w.rhou(i) / w.wsu(i);
+          }
         }
+        w.dv(i) = d;
       }
       w.hx = w.rx + w.dv.head(nx_);
       if constexpr (NG != 0) w.hx.noalias() += s.C.transpose() * w.dv.tail(ng_);
@@ -683,6 +696,7 @@ class OcpQpIpm {
     }
     backend_.solve(qp, work_, qp.x0_fixed);
     if (qp.x0_fixed) work_[0].dx.setZero();
+    Scalar a = 1;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
@@ -696,51 +710,44 @@ class OcpQpIpm {
         w.dv.segment(nx_, nu_).setZero();
         if constexpr (NG != 0) w.dv.tail(ng_).noalias() = s.C * w.dx;
       }
-      for (Index i = 0; i < w.v.size(); ++i) {
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
         const Scalar dv = w.dv(i);
         if (w.ml(i) > 0) {
-          const Scalar ds = w.msl(i) > 0 ? -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i) : Scalar(0);
+          Scalar ds = 0;
+          if (w.msl(i) > 0) {
+            ds = -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i);
+            w.dls_l(i) = -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i);
+            ratio(z.s_l(i), ds, a);
+            ratio(z.ls_l(i), w.dls_l(i), a);
+          }
           w.ds_l(i) = ds;
           w.dlam_l(i) = -w.wl(i) * (dv + ds) - w.gl(i);
           w.dt_l(i) = dv + ds + w.rql(i);
-          w.dls_l(i) = w.msl(i) > 0 ? -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i) : Scalar(0);
-        } else {
-          w.ds_l(i) = w.dlam_l(i) = w.dt_l(i) = w.dls_l(i) = 0;
+          ratio(z.t_l(i), w.dt_l(i), a);
+          ratio(z.lam_l(i), w.dlam_l(i), a);
         }
         if (w.mu(i) > 0) {
-          const Scalar ds = w.msu(i) > 0 ? -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i) : Scalar(0);
+          Scalar ds = 0;
+          if (w.msu(i) > 0) {
+            ds = -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i);
+            w.dls_u(i) = -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i);
+            ratio(z.s_u(i), ds, a);
+            ratio(z.ls_u(i), w.dls_u(i), a);
+          }
           w.ds_u(i) = ds;
           w.dlam_u(i) = -w.wuu(i) * (-dv + ds) - w.gu(i);
           w.dt_u(i) = -dv + ds + w.rqu(i);
-          w.dls_u(i) = w.msu(i) > 0 ? -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i) : Scalar(0);
-        } else {
-          w.ds_u(i) = w.dlam_u(i) = w.dt_u(i) = w.dls_u(i) = 0;
+          ratio(z.t_u(i), w.dt_u(i), a);
+          ratio(z.lam_u(i), w.dlam_u(i), a);
         }
       }
     }
-  }
-
-  static void ratio(const RowVec& v, const RowVec& dv, Scalar& a) {
-    for (Index i = 0; i < v.size(); ++i)
-      if (dv(i) < 0) a = std::min(a, -v(i) / dv(i));
-  }
-
-  /// Largest alpha in (0, 1] keeping t, lam, s, ls >= 0 along the current direction.
-  Scalar max_step() const {
-    Scalar a = 1;
-    for (Index k = 0; k <= n_; ++k) {
-      const Iterate& z = it_[idx(k)];
-      const Work& w = work_[idx(k)];
-      ratio(z.t_l, w.dt_l, a);
-      ratio(z.t_u, w.dt_u, a);
-      ratio(z.lam_l, w.dlam_l, a);
-      ratio(z.lam_u, w.dlam_u, a);
-      ratio(z.s_l, w.ds_l, a);
-      ratio(z.s_u, w.ds_u, a);
-      ratio(z.ls_l, w.dls_l, a);
-      ratio(z.ls_u, w.dls_u, a);
-    }
     return a;
+  }
+
+  static void ratio(Scalar v, Scalar dv, Scalar& a) {
+    if (dv < 0) a = std::min(a, -v / dv);
   }
 
   /// mu at the trial point (t + a dt)'(lam + a dlam) / m.
@@ -749,26 +756,19 @@ class OcpQpIpm {
     for (Index k = 0; k <= n_; ++k) {
       const Iterate& z = it_[idx(k)];
       const Work& w = work_[idx(k)];
-      c += ((z.t_l + a * w.dt_l).cwiseProduct(z.lam_l + a * w.dlam_l)).dot(w.ml) +
-           ((z.t_u + a * w.dt_u).cwiseProduct(z.lam_u + a * w.dlam_u)).dot(w.mu) +
-           ((z.s_l + a * w.ds_l).cwiseProduct(z.ls_l + a * w.dls_l)).dot(w.msl) +
-           ((z.s_u + a * w.ds_u).cwiseProduct(z.ls_u + a * w.dls_u)).dot(w.msu);
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        if (w.ml(i) > 0) {
+          c += (z.t_l(i) + a * w.dt_l(i)) * (z.lam_l(i) + a * w.dlam_l(i));
+          if (w.msl(i) > 0) c += (z.s_l(i) + a * w.ds_l(i)) * (z.ls_l(i) + a * w.dls_l(i));
+        }
+        if (w.mu(i) > 0) {
+          c += (z.t_u(i) + a * w.dt_u(i)) * (z.lam_u(i) + a * w.dlam_u(i));
+          if (w.msu(i) > 0) c += (z.s_u(i) + a * w.ds_u(i)) * (z.ls_u(i) + a * w.dls_u(i));
+        }
+      }
     }
     return c / Scalar(m_);
-  }
-
-  void save_affine() {
-    for (Index k = 0; k <= n_; ++k) {
-      Work& w = work_[idx(k)];
-      w.at_l = w.dt_l;
-      w.at_u = w.dt_u;
-      w.alam_l = w.dlam_l;
-      w.alam_u = w.dlam_u;
-      w.as_l = w.ds_l;
-      w.as_u = w.ds_u;
-      w.als_l = w.dls_l;
-      w.als_u = w.dls_u;
-    }
   }
 
   void update(Scalar a) {
@@ -780,14 +780,25 @@ class OcpQpIpm {
         z.u += a * w.du;
         z.pi += a * w.dpi;
       }
-      z.t_l += a * w.dt_l;
-      z.t_u += a * w.dt_u;
-      z.lam_l += a * w.dlam_l;
-      z.lam_u += a * w.dlam_u;
-      z.s_l += a * w.ds_l;
-      z.s_u += a * w.ds_u;
-      z.ls_l += a * w.dls_l;
-      z.ls_u += a * w.dls_u;
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        if (w.ml(i) > 0) {
+          z.t_l(i) += a * w.dt_l(i);
+          z.lam_l(i) += a * w.dlam_l(i);
+          if (w.msl(i) > 0) {
+            z.s_l(i) += a * w.ds_l(i);
+            z.ls_l(i) += a * w.dls_l(i);
+          }
+        }
+        if (w.mu(i) > 0) {
+          z.t_u(i) += a * w.dt_u(i);
+          z.lam_u(i) += a * w.dlam_u(i);
+          if (w.msu(i) > 0) {
+            z.s_u(i) += a * w.ds_u(i);
+            z.ls_u(i) += a * w.dls_u(i);
+          }
+        }
+      }
     }
   }
 
@@ -797,12 +808,12 @@ class OcpQpIpm {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
       Work& w = work_[idx(k)];
-      w.hx.noalias() = s.Q * z.x;  // scratch (no temporaries: Dynamic sizes must not allocate)
+      mul(w.hx, s.Q, z.x);  // scratch (no temporaries: Dynamic sizes must not allocate)
       f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
       if (k < n_) {
-        w.hu.noalias() = s.R * z.u;
+        mul(w.hu, s.R, z.u);
         f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
-        w.hu.noalias() = s.S * z.x;
+        mul(w.hu, s.S, z.x);
         f += z.u.dot(w.hu);
       }
       // (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a slack beyond 1e154 would give 0 * inf.
@@ -810,6 +821,12 @@ class OcpQpIpm {
            (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
     }
     return f;
+  }
+
+  // n = max(n, |a|) with a NaN counting as +inf (see inf_norm).
+  static void acc_abs(Scalar& n, Scalar a) {
+    a = std::abs(a);
+    if (!(a <= n)) n = std::isnan(a) ? std::numeric_limits<Scalar>::infinity() : a;
   }
 
   template <typename V>
