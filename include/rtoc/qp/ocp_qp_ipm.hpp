@@ -162,7 +162,7 @@ struct OcpIpmWork {
   Vec<Scalar, NG> wg, hg, vg;
   Vec<Scalar, NC> ml, mu, msl, msu, lb, ub;           // masks (0/1) and sanitised bounds
   Vec<Scalar, NC> v, rql, rqu, rsl, rsu;              // row values and residuals
-  Vec<Scalar, NC> rcl, rcu, rcsl, rcsu;               // complementarity right-hand sides
+  Vec<Scalar, NC> rcsl, rcsu;                         // soft complementarity right-hand sides
   Vec<Scalar, NC> wl, wuu, wsl, wsu, gl, gu, rhol, rhou;  // elimination quantities
   Vec<Scalar, NC> dv, dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
   Eigen::Matrix<Index, NC, 1> rows;  // the first nrows entries: rows with a finite side
@@ -174,7 +174,7 @@ struct OcpIpmWork {
         wu(Vec<Scalar, NU>::Zero(nu)), hu(wu), ru(wu), du(wu), cu(wu),
         wg(Vec<Scalar, NG>::Zero(ng)), hg(wg), vg(wg),
         ml(Vec<Scalar, NC>::Zero(nx + nu + ng)), mu(ml), msl(ml), msu(ml), lb(ml), ub(ml), v(ml),
-        rql(ml), rqu(ml), rsl(ml), rsu(ml), rcl(ml), rcu(ml), rcsl(ml), rcsu(ml), wl(ml), wuu(ml),
+        rql(ml), rqu(ml), rsl(ml), rsu(ml), rcsl(ml), rcsu(ml), wl(ml), wuu(ml),
         wsl(ml), wsu(ml), gl(ml), gu(ml), rhol(ml), rhou(ml), dv(ml), dlam_l(ml), dlam_u(ml),
         dt_l(ml), dt_u(ml), ds_l(ml), ds_u(ml), dls_l(ml), dls_u(ml),
         rows(Eigen::Matrix<Index, NC, 1>::Zero(nx + nu + ng)) {}
@@ -658,7 +658,6 @@ class OcpQpIpm {
         if (w.ml(i) > 0) {
           Scalar rc = z.t_l(i) * z.lam_l(i);
           if (corrector) rc += w.dt_l(i) * w.dlam_l(i) - smu;
-          w.rcl(i) = rc;
           w.gl(i) = (rc + z.lam_l(i) * w.rql(i)) / z.t_l(i);
           d = w.gl(i);
           if (w.msl(i) > 0) {
@@ -672,7 +671,6 @@ class OcpQpIpm {
         if (w.mu(i) > 0) {
           Scalar rc = z.t_u(i) * z.lam_u(i);
           if (corrector) rc += w.dt_u(i) * w.dlam_u(i) - smu;
-          w.rcu(i) = rc;
           w.gu(i) = (rc + z.lam_u(i) * w.rqu(i)) / z.t_u(i);
           d -= w.gu(i);
           if (w.msu(i) > 0) {
