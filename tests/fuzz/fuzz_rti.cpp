@@ -100,7 +100,9 @@ struct Harness {
   void feedback(const State& x, bool monolithic) {
     const Plan before = Plan::of(mpc);
     const bool was_prepared = mpc.prepared();
-    if (monolithic) {  // step() prepares with the bounds in force now
+    // step() prepares with the bounds in force now, but only for a finite measurement: it
+    // rejects a non-finite one before prepare(), and an earlier preparation stays in force.
+    if (monolithic && rtoc_fuzz::finite(x)) {
       prepared_lbu = mpc.ocp().lbu;
       prepared_ubu = mpc.ocp().ubu;
     }
@@ -116,6 +118,8 @@ struct Harness {
     if ((!monolithic && !was_prepared) || !rtoc_fuzz::finite(x))
       FUZZ_CHECK(s == Status::InvalidInput, "status %s without prepare() or for a non-finite state",
                  rtoc_fuzz::name(s));
+    if (monolithic && !rtoc_fuzz::finite(x))
+      FUZZ_CHECK(mpc.prepared() == was_prepared, "step() with a non-finite state changed prepared()");
     if (s != Status::Success) {
       FUZZ_CHECK(before.same_as(mpc), "status %s changed the plan", rtoc_fuzz::name(s));
       return;

@@ -1501,4 +1501,34 @@ TEST(RtiNmpcAdversarial, BoundChangedAfterPrepareTakesEffectAtTheNextPrepare) {
   }
 }
 
+TEST(RtiNmpcAdversarial, StepWithANonFiniteStateLeavesTheEarlierPreparationInForce) {
+  // step(x̂) rejects a non-finite x̂ before prepare() (documented: the plan is not touched),
+  // so a preparation made earlier stays in force, with the bounds of its moment, even when
+  // the problem has since been given crossed bounds [+inf, -inf] that prepare() rejects.
+  // fuzz_rti found its own harness assuming the opposite (regression input
+  // step-with-nonfinite-state-keeps-earlier-preparation). The prepared limit 10 N holds
+  // to the QP's inequality tolerance 1e-8 max(1, 10); the next step() prepares with the
+  // crossed bounds and is InvalidInput, after which nothing is prepared.
+  QuadMpc mpc = make_mpc();
+  ASSERT_EQ(mpc.prepare(), Status::Success);
+  mpc.ocp().lbu.setConstant(kInf);
+  mpc.ocp().ubu.setConstant(-kInf);
+  Quad::State bad = hover();
+  bad(4) = kNaN;
+  const VecX before = plan(mpc);
+  EXPECT_EQ(mpc.step(bad).status, Status::InvalidInput);
+  EXPECT_TRUE(mpc.prepared());
+  EXPECT_TRUE(same_bits(plan(mpc), before));
+  ASSERT_EQ(mpc.feedback(hover()).status, Status::Success);
+  for (Index k = 0; k < kMpcN; ++k) {
+    EXPECT_LE(mpc.u(k).maxCoeff(), 10 + 1e-7) << k;
+    EXPECT_GE(mpc.u(k).minCoeff(), -1e-7) << k;
+  }
+  const VecX after = plan(mpc);
+  EXPECT_EQ(mpc.step(hover()).status, Status::InvalidInput);
+  EXPECT_FALSE(mpc.prepared());
+  EXPECT_TRUE(same_bits(plan(mpc), after));
+  EXPECT_EQ(mpc.feedback(hover()).status, Status::InvalidInput);
+}
+
 }  // namespace
