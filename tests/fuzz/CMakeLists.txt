@@ -21,6 +21,14 @@ set(RTOC_FUZZ_TARGETS
   fuzz_rti 1024)
 
 set(rtoc_fuzz_flags -fsanitize=fuzzer,address,undefined)
+# No coverage instrumentation inside Eigen (coverage_ignorelist.txt says why). The compiler
+# reads the list from a copy whose name carries its hash: a compiler cache hashes the
+# option's text, not the file, and would otherwise hand back objects built with an older list.
+set(rtoc_fuzz_ignorelist ${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignorelist.txt)
+file(MD5 ${rtoc_fuzz_ignorelist} rtoc_fuzz_ignorelist_md5)
+set(rtoc_fuzz_ignorelist_copy ${CMAKE_CURRENT_BINARY_DIR}/coverage_ignorelist-${rtoc_fuzz_ignorelist_md5}.txt)
+configure_file(${rtoc_fuzz_ignorelist} ${rtoc_fuzz_ignorelist_copy} COPYONLY)
+set(rtoc_fuzz_compile_flags ${rtoc_fuzz_flags} -fsanitize-coverage-ignorelist=${rtoc_fuzz_ignorelist_copy})
 list(LENGTH RTOC_FUZZ_TARGETS rtoc_fuzz_len)
 math(EXPR rtoc_fuzz_last "${rtoc_fuzz_len} - 1")
 foreach(i RANGE 0 ${rtoc_fuzz_last} 2)
@@ -30,7 +38,7 @@ foreach(i RANGE 0 ${rtoc_fuzz_last} 2)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE rtoc::rtoc)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  target_compile_options(${name} PRIVATE ${rtoc_fuzz_flags})
+  target_compile_options(${name} PRIVATE ${rtoc_fuzz_compile_flags})
   target_link_options(${name} PRIVATE ${rtoc_fuzz_flags})
   rtoc_strict_warnings(${name})
 
