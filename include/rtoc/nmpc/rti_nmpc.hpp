@@ -260,10 +260,10 @@ class RtiNmpc {
     return info_;
   }
 
-  /// \brief The monolithic RTI step: prepare() then feedback(x).
+  /// \brief The monolithic RTI step: prepare() then feedback(x). A non-finite x is
+  /// InvalidInput before prepare(): the plan, and a QP an earlier prepare() built, stay as
+  /// they are (as after a feedback(x) that rejects x).
   const Info& step(const State& x) {
-    // A non-finite measurement is InvalidInput whatever prepare() would say (and the plan
-    // is not touched): checked first, as feedback(x) would.
     if (!all_finite(x)) {
       info_ = Info{};
       info_.status = Status::InvalidInput;
