@@ -42,6 +42,7 @@ include(cmake/rtocTargetOptions.cmake)
 include(cmake/rtocIpopt.cmake)
 include(cmake/rtocMujoco.cmake)
 include(cmake/rtocUrdf.cmake)
+include(cmake/rtocSuiteSparse.cmake)
 
 # ---------------------------------------------------------------- install
 if(RTOC_INSTALL)

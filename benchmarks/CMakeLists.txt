@@ -29,3 +29,9 @@ foreach(b bench_lqr bench_qp bench_dense_qp bench_ddp bench_nmpc bench_tube)
     rtoc_add_benchmark(${b} ${b}.cpp)
   endif()
 endforeach()
+
+# The CHOLMOD backend next to the Riccati one in bench_qp, when rtoc::suitesparse exists.
+if(TARGET bench_qp AND TARGET rtoc::suitesparse)
+  target_link_libraries(bench_qp PRIVATE rtoc::suitesparse)
+  target_compile_definitions(bench_qp PRIVATE RTOC_HAVE_SUITESPARSE)
+endif()

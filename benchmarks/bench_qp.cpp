@@ -2,7 +2,8 @@
 // issue's problems: cart-pole at upright (nx=4, nu=1, N=50), hover quadrotor (nx=12 tangent,
 // nu=4, N=20), their unconstrained versions, one Riccati factorisation + solve, and the
 // scaling series nx in {4..32}, nu = nx/2, N = 20 (Dynamic sizes). Counters: IPM iterations, p99 of the
-// per-solve wall time (us), analytic flops of one Riccati factorisation + solve.
+// per-solve wall time (us), analytic flops of one Riccati factorisation + solve. With
+// rtoc::suitesparse (CHOLMOD found), the CHOLMOD sparse-KKT backend on the same problems.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -17,6 +18,9 @@
 #include <rtoc/models/quadrotor.hpp>
 #include <rtoc/qp/ocp_qp_dense.hpp>
 #include <rtoc/qp/riccati_ipm.hpp>
+#ifdef RTOC_HAVE_SUITESPARSE
+#include <rtoc/ext/suitesparse.hpp>
+#endif
 
 namespace {
 
@@ -212,6 +216,29 @@ void BM_Scaling(benchmark::State& st) {
   rtoc::RiccatiIpm<double, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic> solver({}, 20, nx, nx / 2, 0);
   run_solver(st, solver, qp, riccati_flops(nx, nx / 2, 20));
 }
+
+#ifdef RTOC_HAVE_SUITESPARSE
+void BM_CartPoleBoxed_Cholmod(benchmark::State& st) {
+  static const auto qp = cartpole_qp(true);
+  static rtoc::OcpQpCholmodIpm<4, 1, 0, 50> solver;
+  run_solver(st, solver, qp, riccati_flops(4, 1, 50));
+}
+void BM_QuadrotorBoxed_Cholmod(benchmark::State& st) {
+  static const auto qp = quadrotor_qp(true);
+  static rtoc::OcpQpCholmodIpm<12, 4, 0, 20> solver;
+  run_solver(st, solver, qp, riccati_flops(12, 4, 20));
+}
+void BM_Scaling_Cholmod(benchmark::State& st) {
+  const int nx = int(st.range(0));
+  const bool boxed = st.range(1) != 0;
+  const DynQp qp = scaling_qp(nx, boxed);
+  rtoc::OcpQpCholmodIpm<rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic> solver({}, 20, nx, nx / 2, 0);
+  run_solver(st, solver, qp, riccati_flops(nx, nx / 2, 20));
+}
+BENCHMARK(BM_CartPoleBoxed_Cholmod);
+BENCHMARK(BM_QuadrotorBoxed_Cholmod);
+BENCHMARK(BM_Scaling_Cholmod)->ArgsProduct({{4, 8, 12, 16, 24, 32}, {0, 1}})->ArgNames({"nx", "boxed"});
+#endif
 
 BENCHMARK(BM_CartPoleBoxed_Riccati);
 BENCHMARK(BM_CartPoleBoxed_RiccatiDynamic);

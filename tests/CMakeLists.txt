@@ -95,6 +95,15 @@ if(TARGET rtoc::urdf)
   endif()
 endif()
 
+# SuiteSparse adapter (ext/suitesparse): the CHOLMOD KKT backend against the Riccati and
+# dense-KKT backends, when CHOLMOD is found.
+if(TARGET rtoc::suitesparse)
+  rtoc_add_test_if_present(test_suitesparse ext/test_suitesparse.cpp)
+  if(TARGET test_suitesparse)
+    target_link_libraries(test_suitesparse PRIVATE rtoc::suitesparse)
+  endif()
+endif()
+
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 if(NOT RTOC_TESTS OR test_no_exceptions IN_LIST RTOC_TESTS)
   add_executable(test_no_exceptions core/test_no_exceptions.cpp)
