@@ -168,16 +168,17 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
   const double mtol = 64 * kEps *
                       std::max({1.0, rtoc_fuzz::max_abs(p.g), rtoc_fuzz::max_abs(y), rtoc_fuzz::max_abs(w)});
   // One row or box entry, divided by m: v = n'z / m, bounds lo / m, hi / m; mult = its
-  // multiplier (unscaled, only its sign is used).
+  // multiplier (unscaled, only its sign is used). sc: a further factor applied to one, v,
+  // lo and hi (and so to the tolerance) when n'z / m itself overflows.
   auto side = [&](const char* what, Index i, double one, double v, double nrm, double nrm1, double lo, double hi,
-                  double mult) {
+                  double mult, double sc = 1.0) {
     if (lo > -kInf) {
-      const double t = tol_of(qp, one, lo, nrm, zinf, nrm1);
+      const double t = tol_of(qp, one, lo, nrm, zinf * sc, nrm1);
       FUZZ_CHECK(v - lo >= -t, "%s %ld: lower bound violated, (v - lb) / m = %.3e < -%.3e", what, long(i), v - lo,
                  t);
     }
     if (hi < kInf) {
-      const double t = tol_of(qp, one, hi, nrm, zinf, nrm1);
+      const double t = tol_of(qp, one, hi, nrm, zinf * sc, nrm1);
       FUZZ_CHECK(hi - v >= -t, "%s %ld: upper bound violated, (ub - v) / m = %.3e < -%.3e", what, long(i), hi - v,
                  t);
     }
@@ -188,11 +189,11 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
     if (std::fabs(mult) <= mtol) return;
     if (mult < 0) {
       FUZZ_CHECK(lo > -kInf, "%s %ld: multiplier %g < 0 without a lower side", what, long(i), mult);
-      const double t = tol_of(qp, one, lo, nrm, zinf, nrm1);
+      const double t = tol_of(qp, one, lo, nrm, zinf * sc, nrm1);
       FUZZ_CHECK(v - lo <= t, "%s %ld: lower multiplier %g but slack %.3e > %.3e", what, long(i), mult, v - lo, t);
     } else if (mult > 0) {
       FUZZ_CHECK(hi < kInf, "%s %ld: multiplier %g > 0 without an upper side", what, long(i), mult);
-      const double t = tol_of(qp, one, hi, nrm, zinf, nrm1);
+      const double t = tol_of(qp, one, hi, nrm, zinf * sc, nrm1);
       FUZZ_CHECK(hi - v <= t, "%s %ld: upper multiplier %g but slack %.3e > %.3e", what, long(i), mult, hi - v, t);
     }
   };
@@ -203,7 +204,15 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
     // entries would push a bound near DBL_MAX over it (lb / m = inf, then inf - inf).
     const double m = std::max(1.0, big);
     const VectorXd cs = p.c.row(i).transpose() / m;
-    side("row", i, 1 / m, cs.dot(z), cs.norm(), cs.cwiseAbs().sum(), p.lb(i) / m, p.ub(i) / m, y(i));
+    // A row met at -DBL_MAX: the exact n'z is representable, the rounded sum of its terms
+    // may not be (seen: terms -8.99e307, -8.99e307, -1.4e304, -3.5e304 summing to -inf
+    // while lb = -DBL_MAX). Then the whole comparison runs at 1/16 scale.
+    double v = cs.dot(z), sc = 1.0;
+    if (!std::isfinite(v)) {
+      sc = 1.0 / 16;
+      v = (cs * sc).dot(z);
+    }
+    side("row", i, sc / m, v, cs.norm(), cs.cwiseAbs().sum(), p.lb(i) / m * sc, p.ub(i) / m * sc, y(i), sc);
   }
   for (Index j = 0; j < nv; ++j) side("box", j, 1.0, z(j), 1.0, 1.0, p.zlb(j), p.zub(j), w(j));
   const VectorXd r = p.h * z + p.g + p.c.transpose() * y + w;
