@@ -70,39 +70,29 @@ rtoc_add_test_if_present(test_nmpc_float nmpc/test_nmpc_float.cpp)
 rtoc_add_test_if_present(test_adversarial robustness/test_adversarial.cpp)
 # Long closed-loop soaks of the examples' loops (RTOC_SOAK_TICKS=1000000 for the long mode).
 rtoc_add_test_if_present(test_soak soak/test_soak.cpp)
-# Cross-check against Ipopt, when the optional adapter target exists (ext/ipopt).
-if(TARGET rtoc::ipopt)
-  rtoc_add_test_if_present(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp)
-  if(TARGET test_nmpc_ipopt)
-    target_link_libraries(test_nmpc_ipopt PRIVATE rtoc::ipopt)
+# Tests of the optional adapters (each only when its target exists), linked to it.
+function(rtoc_add_adapter_test name source adapter)
+  if(TARGET ${adapter})
+    rtoc_add_test_if_present(${name} ${source})
+    if(TARGET ${name})
+      target_link_libraries(${name} PRIVATE ${adapter})
+    endif()
   endif()
-endif()
-
-# MuJoCo adapter (ext/mujoco): the rtoc models against MuJoCo's dynamics, when found.
-if(TARGET rtoc::mujoco)
-  rtoc_add_test_if_present(test_mujoco ext/test_mujoco.cpp)
-  if(TARGET test_mujoco)
-    target_link_libraries(test_mujoco PRIVATE rtoc::mujoco)
-    target_compile_definitions(test_mujoco PRIVATE RTOC_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
+endfunction()
+# Cross-check against Ipopt (ext/ipopt).
+rtoc_add_adapter_test(test_nmpc_ipopt nmpc/test_nmpc_ipopt.cpp rtoc::ipopt)
+# MuJoCo (ext/mujoco): the rtoc models against MuJoCo's dynamics; URDF (ext/urdf): model
+# parameters read from the URDF files in examples/.
+rtoc_add_adapter_test(test_mujoco ext/test_mujoco.cpp rtoc::mujoco)
+rtoc_add_adapter_test(test_urdf ext/test_urdf.cpp rtoc::urdf)
+foreach(t test_mujoco test_urdf)
+  if(TARGET ${t})
+    target_compile_definitions(${t} PRIVATE RTOC_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
   endif()
-endif()
-# URDF adapter (ext/urdf): model parameters read from the URDF files in examples/, when found.
-if(TARGET rtoc::urdf)
-  rtoc_add_test_if_present(test_urdf ext/test_urdf.cpp)
-  if(TARGET test_urdf)
-    target_link_libraries(test_urdf PRIVATE rtoc::urdf)
-    target_compile_definitions(test_urdf PRIVATE RTOC_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
-  endif()
-endif()
-
-# SuiteSparse adapter (ext/suitesparse): the CHOLMOD KKT backend against the Riccati and
-# dense-KKT backends, when CHOLMOD is found.
-if(TARGET rtoc::suitesparse)
-  rtoc_add_test_if_present(test_suitesparse ext/test_suitesparse.cpp)
-  if(TARGET test_suitesparse)
-    target_link_libraries(test_suitesparse PRIVATE rtoc::suitesparse)
-  endif()
-endif()
+endforeach()
+# SuiteSparse (ext/suitesparse): the CHOLMOD KKT backend against the Riccati and dense-KKT
+# backends.
+rtoc_add_adapter_test(test_suitesparse ext/test_suitesparse.cpp rtoc::suitesparse)
 
 # The umbrella header under -fno-exceptions -fno-rtti (a plain program, no gtest).
 if(NOT RTOC_TESTS OR test_no_exceptions IN_LIST RTOC_TESTS)

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "rtoc/core/types.hpp"
+#include "rtoc/qp/ocp_qp.hpp"
 #include "rtoc/qp/ocp_qp_ipm.hpp"
 
 namespace ocp_qp_random {
@@ -101,6 +102,23 @@ double max_diff_solvers(const S1& a, const S2& b, bool duals = false) {
     }
   }
   return e;
+}
+
+/// Trial `trial` of the cross-backend comparisons: nx = 2 + trial % 5, nu = 1 + trial % 3,
+/// ng = trial % 3, N = 3 + trial; gradients x5 (more active constraints), x0 free every
+/// third trial, soft rows on odd trials.
+inline rtoc::OcpQp<double, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic> trial_problem(
+    int trial, std::mt19937& gen) {
+  const Index nx = 2 + trial % 5, nu = 1 + trial % 3, ng = trial % 3, n = 3 + trial;
+  rtoc::OcpQp<double, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic, rtoc::Dynamic> qp(n, nx, nu, ng);
+  fill_random(qp, gen);
+  for (Index k = 0; k <= n; ++k) {
+    qp[k].q *= 5;
+    qp[k].r *= 5;
+  }
+  qp.x0_fixed = (trial % 3 != 0);
+  add_feasible_bounds(qp, gen, trial % 2 ? 0.2 : 0.0);
+  return qp;
 }
 
 /// Tight tolerances for cross-solver comparisons. Complementarity is driven to 1e-13 because

@@ -31,6 +31,7 @@ using ocp_qp_random::add_feasible_bounds;
 using ocp_qp_random::fill_random;
 using ocp_qp_random::max_diff_solvers;
 using ocp_qp_random::tight;
+using ocp_qp_random::trial_problem;
 
 
 /// Independent reference for a QP without inequalities: assemble the full KKT matrix of
@@ -276,15 +277,8 @@ TEST(RiccatiIpmManufactured, RecoversPrimalDualSolutionAtRandomSizes) {
 TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
   std::mt19937 gen(4);
   for (int trial = 0; trial < 12; ++trial) {
-    const Index nx = 2 + trial % 5, nu = 1 + trial % 3, ng = trial % 3, n = 3 + trial;
-    DynQp qp(n, nx, nu, ng);
-    fill_random(qp, gen);
-    for (Index k = 0; k <= n; ++k) {  // larger gradients: more active constraints
-      qp[k].q *= 5;
-      qp[k].r *= 5;
-    }
-    qp.x0_fixed = (trial % 3 != 0);
-    add_feasible_bounds(qp, gen, trial % 2 ? 0.2 : 0.0);
+    const DynQp qp = trial_problem(trial, gen);
+    const Index nx = qp.nx(), nu = qp.nu(), ng = qp.ng(), n = qp.horizon();
     DynIpm ric(tight(), n, nx, nu, ng);
     DynDense dense(tight(), n, nx, nu, ng);
     const auto& ir = ric.solve(qp);
