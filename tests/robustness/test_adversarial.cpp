@@ -854,6 +854,35 @@ TEST(DenseQpAdversarial, SubnormalRowWithAVariableFixedAtDblMaxIsInfeasibleOrMet
   EXPECT_TRUE(same_bits(qp.solution(), z));
 }
 
+TEST(DenseQpAdversarial, TinyHessianAndHugeRowGiveTheTinyMultiplierOfTheActiveRow) {
+  // H = 1e-226, g = -+2.5, one row 1e62 z in [1.75, 2.5]. The unconstrained minimiser
+  // -g/H = +-2.5e226 puts the row at +-2.5e288, so the optimum is on the upper (g < 0) or
+  // the lower (g > 0) bound b: z = b / 1e62, and stationarity H z + g + 1e62 y = 0 gives
+  // y = -(g + H z) / 1e62 = -+2.5e-62 (H z = 2.5e-288 is below g's last bit). The step to
+  // the row divides by n'H^{-1}n = 1e350, which overflows a double: computed unscaled the
+  // step came out 0 and the row entered with multiplier 0, Success with stationarity 2.5
+  // (regression of fuzz_dense_qp). Tolerances: z is one division (eps relative), the
+  // multiplier comes from the two power-of-two-scaled divisions and the refinement of z
+  // onto the row, a few eps relative; 16 eps, and the residual 16 eps |g|.
+  const double h = 1e-226, c0 = 1e62;
+  MatX c(1, 1);
+  c << c0;
+  const VecX lb = VecX::Constant(1, 1.75), ub = VecX::Constant(1, 2.5);
+  const VecX free1 = VecX::Constant(1, kInf);
+  for (const double g : {-2.5, 2.5}) {
+    Dqp qp({}, 1, 1);
+    ASSERT_EQ(qp.solve(MatX::Constant(1, 1, h), VecX::Constant(1, g), c, lb, ub, -free1, free1).status,
+              Status::Success)
+        << "g = " << g;
+    const LD b = g < 0 ? 2.5L : 1.75L;
+    const LD z = b / LD(c0), y = -(LD(g) + LD(h) * z) / LD(c0);
+    EXPECT_NEAR(qp.solution()(0), double(z), 16 * kEps * double(z));
+    EXPECT_NEAR(qp.multipliers()(0), double(y), 16 * kEps * std::abs(double(y)));
+    EXPECT_LE(qp.info().stationarity, 16 * kEps * 2.5);
+    EXPECT_EQ(qp.info().active_constraints, 1);
+  }
+}
+
 // =======================================================================================
 // CBF-QP filter (safety/cbf_qp_filter.hpp) on the double integrator pdd = u (Dynamic sizes).
 using DiModel = rtoc::models::DoubleIntegrator<double, Dynamic>;

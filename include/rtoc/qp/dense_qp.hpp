@@ -400,7 +400,6 @@ class DenseQp {
         ++iter;
         compute_d(c, p, side_p);
         const Index q = q_;
-        const Scalar d2n2 = d_.tail(n_ - q).squaredNorm();
         const bool dependent = is_dependent(dtol2);
         if (!dependent) z_.noalias() = j_.rightCols(n_ - q) * d_.tail(n_ - q);
         if (q > 0) {
@@ -427,7 +426,7 @@ class DenseQp {
         Scalar t2 = inf;
         if (!dependent) {
           const Scalar sp = side_p * normal_dot(c, p, x_) - bp;
-          t2 = -sp / d2n2;
+          t2 = full_step_length(-sp);
           if (!(t2 >= Scalar(0))) t2 = Scalar(0);  // already satisfied after partial steps
           // An infinite full step is an overflow (the multiplier it adds exceeds the largest
           // double, e.g. H ~ DBL_MAX), not GI's infeasibility proof, which needs dependence.
@@ -693,6 +692,23 @@ class DenseQp {
     const Scalar s = std::ldexp(Scalar(1), -int(std::ilogb(big)));
     const Scalar d1 = (s * d_.head(q_)).squaredNorm(), d2 = (s * d_.tail(n_ - q_)).squaredNorm();
     return !(d2 > tol2 * (d1 + d2));
+  }
+
+  /// Full step length -sp / |d2|^2 of step 2, d2 = tail of d (the direction's part in the
+  /// null space of the active rows). |d2|^2 = n' H^{-1} n for the row's normal n overflows
+  /// for finite data (H = 1e-226 with |n| = 1.6e62 gives 2.4e350); the length must then
+  /// come out as the tiny multiplier it is, not 0, which would add the row with a zero
+  /// multiplier and report a non-stationary point as optimal. Scaled by a power of two
+  /// outside the safe range, as in is_dependent().
+  Scalar full_step_length(Scalar minus_sp) const {
+    const auto d2 = d_.tail(n_ - q_);
+    const Scalar d2n2 = d2.squaredNorm();
+    if (d2n2 >= kSafeLow && d2n2 <= kSafeHigh) return minus_sp / d2n2;
+    const Scalar big = d2.size() ? d2.cwiseAbs().maxCoeff() : Scalar(0);
+    if (!(big > Scalar(0)) || !std::isfinite(big)) return minus_sp / d2n2;
+    // |d2|^2 = (s |d2|)^2 / s^2 with s = 2^-ilogb(big), so (s|d2|)^2 is in [1, n].
+    const Scalar s = std::ldexp(Scalar(1), -int(std::ilogb(big)));
+    return minus_sp / (s * d2).squaredNorm() * s * s;
   }
 
   /// Try to factorise constraint (p, side) without a step; false if dependent.
