@@ -312,8 +312,28 @@ void check_solve(Qp& qp, const Problem& p, bool with_h, bool& hessian_set, Statu
       const double grad = rtoc_fuzz::max_abs(VectorXd(p.h.cwiseAbs() * z.cwiseAbs())) + rtoc_fuzz::max_abs(p.g) +
                           rtoc_fuzz::max_abs(VectorXd(p.c.transpose().cwiseAbs() * qp.multipliers().cwiseAbs())) +
                           rtoc_fuzz::max_abs(qp.box_multipliers());
+      // Each active constraint holds only to the primal tolerance ptol, i.e. to a distance
+      // ptol max(1, |b|, |n| |z|) / |n| in z, and the active set passes that on amplified by
+      // its conditioning (rows 0.89 (z1 + z2) and 1.97 z1 + 0.89 z2, z1 boxed to a width of
+      // 2e-6, ptol = 1e-6: warm and cold 3.2e-6 apart, both KKT points to tolerance). An
+      // amplification of up to 1e3 is allowed; at the default ptol (1e3 eps) the term is
+      // 2e-10 |z|, below the 1e-6 of the solver-independent part.
+      double zscale = std::max(1.0, rtoc_fuzz::max_abs(z));
+      for (Index i = 0; i < p.lb.size(); ++i) {
+        if ((qp.multipliers()(i) == 0 && cold.multipliers()(i) == 0) || !(p.c.row(i).norm() > 0)) continue;
+        const double b = std::max(std::fabs(p.lb(i)) < kInf ? std::fabs(p.lb(i)) : 0.0,
+                                  std::fabs(p.ub(i)) < kInf ? std::fabs(p.ub(i)) : 0.0);
+        zscale = std::max(zscale, std::max(1.0, b) / p.c.row(i).norm());
+      }
+      for (Index j = 0; j < p.g.size(); ++j) {
+        if (qp.box_multipliers()(j) == 0 && cold.box_multipliers()(j) == 0) continue;
+        const double b = std::max(std::fabs(p.zlb(j)) < kInf ? std::fabs(p.zlb(j)) : 0.0,
+                                  std::fabs(p.zub(j)) < kInf ? std::fabs(p.zub(j)) : 0.0);
+        zscale = std::max(zscale, b);
+      }
       const double d = rtoc_fuzz::max_abs(VectorXd(cold.solution() - z));
-      const double tol = 1e-6 * std::max(1.0, rtoc_fuzz::max_abs(z)) + 1e3 * kEps * grad / lambda_min(p.h);
+      const double tol = 1e-6 * std::max(1.0, rtoc_fuzz::max_abs(z)) + 1e3 * kEps * grad / lambda_min(p.h) +
+                         1e3 * cs.primal_tolerance * zscale;
       FUZZ_CHECK(d <= tol, "warm (%d) and cold solutions differ by %.3e (tolerance %.3e)", int(info.warm_started),
                  d, tol);
     } else {
