@@ -883,6 +883,27 @@ TEST(DenseQpAdversarial, TinyHessianAndHugeRowGiveTheTinyMultiplierOfTheActiveRo
   }
 }
 
+TEST(DenseQpAdversarial, RowWhoseTermsOverflowButWhoseValueDoesNotIsEnforced) {
+  // z fixed by its box at (DBL_MAX, 0.75 DBL_MAX); row 2 z1 - 2 z2 = 0.5 DBL_MAX exactly,
+  // while its first term 2 DBL_MAX overflows. With the lower bound 0.6 DBL_MAX the problem
+  // is Infeasible; with 0.4 DBL_MAX the fixed point is the solution, exactly. Regression
+  // of fuzz_dense_qp: the row value summed to +inf and counted as meeting any lower bound
+  // (Success 1e300 below one).
+  const double big = std::numeric_limits<double>::max();
+  MatX c(1, 2);
+  c << 2, -2;
+  const VecX zfix = Eigen::Vector2d(big, 0.75 * big);
+  const MatX h = MatX::Identity(2, 2);
+  const VecX g = VecX::Zero(2), ub = VecX::Constant(1, kInf);
+  Dqp qp({}, 2, 1);
+  ASSERT_EQ(qp.solve(h, g, c, VecX::Constant(1, 0.4 * big), ub, zfix, zfix).status, Status::Success);
+  const VecX z = qp.solution();
+  EXPECT_EQ(z(0), zfix(0));
+  EXPECT_EQ(z(1), zfix(1));
+  EXPECT_EQ(qp.solve(h, g, c, VecX::Constant(1, 0.6 * big), ub, zfix, zfix).status, Status::Infeasible);
+  EXPECT_TRUE(same_bits(qp.solution(), z));
+}
+
 // =======================================================================================
 // CBF-QP filter (safety/cbf_qp_filter.hpp) on the double integrator pdd = u (Dynamic sizes).
 using DiModel = rtoc::models::DoubleIntegrator<double, Dynamic>;

@@ -325,8 +325,8 @@ class DenseQp {
       // tolerance divided by s_i, which is the unscaled test divided by s_i exactly.
       if (scaled_rows_) {
         for (Index i = 0; i < m_; ++i) cx_(i) = normal_dot(c, i, x_);
-      } else if constexpr (NC != 0) {
-        cx_.noalias() = c * x_;
+      } else {
+        row_values(c, x_);
       }
       const Scalar xinf = x_.size() ? x_.cwiseAbs().maxCoeff() : Scalar(0);
       Index p = -1;
@@ -533,11 +533,38 @@ class DenseQp {
   Scalar normal_dot(const ConMat& c, Index p, const V& x) const {
     if constexpr (NC != 0) {
       if (p < m_) {
-        if (row_scale_(p) == Scalar(1)) return Scalar(c.row(p).dot(x));
-        return Scalar((c.row(p) * row_inv_scale_(p)).dot(x));
+        return row_dot(c.row(p), row_inv_scale_(p), x);
       }
     }
     return Scalar(x(p - m_));
+  }
+
+  /// (inv n)'x for a row n of C and a power of two inv, overflow-safe: terms or partial
+  /// sums can overflow where the value does not (1.77 DBL_MAX + 4 (-0.44 DBL_MAX) + ...
+  /// = 9e291 summed to +inf, which read as a met lower bound: Success 1e300 below it, a
+  /// fuzz_dense_qp finding). The plain sum when it is finite; otherwise the terms summed at
+  /// the power-of-two scale 2^-e that keeps their sum below 2^(max_exp - 2), then scaled
+  /// back (+-inf only when the value itself is beyond the largest double).
+  template <typename Row, typename V>
+  static Scalar row_dot(const Row& n, Scalar inv, const V& x) {
+    const Scalar v = inv == Scalar(1) ? Scalar(n.dot(x)) : Scalar((n * inv).dot(x));
+    if (std::isfinite(v) || !all_finite(x) || x.size() == 0) return v;
+    const Scalar a = n.cwiseAbs().maxCoeff() * inv, b = x.cwiseAbs().maxCoeff();
+    if (!(a > Scalar(0) && b > Scalar(0)) || !std::isfinite(a)) return v;
+    const int e = std::max(0, int(std::ilogb(a)) + int(std::ilogb(b)) + 5 + int(std::ilogb(Scalar(x.size()))) -
+                                  std::numeric_limits<Scalar>::max_exponent);
+    Scalar sum(0);
+    for (Index j = 0; j < x.size(); ++j) sum += std::ldexp(Scalar(n(j)) * inv, -e) * x(j);
+    return std::ldexp(sum, e);
+  }
+
+  /// cx_ = C x with the entries that overflowed recomputed by row_dot.
+  void row_values(const ConMat& c, const VarVec& x) {
+    if constexpr (NC != 0) {
+      cx_.noalias() = c * x;
+      for (Index i = 0; i < m_; ++i)
+        if (!std::isfinite(cx_(i))) cx_(i) = row_dot(c.row(i), Scalar(1), x);
+    }
   }
 
   /// d = J' n_p with n_p = sign * scaled row p.
@@ -776,7 +803,7 @@ class DenseQp {
     tmp_.noalias() += c.transpose() * y_;
     tmp_ += w_;
     info_.stationarity = n_ ? tmp_.cwiseAbs().maxCoeff() : Scalar(0);
-    cx_.noalias() = c * sol_;
+    row_values(c, sol_);
     Scalar pr(0), dr(0), cr(0);
     auto side_check = [&](Scalar v, Scalar lo, Scalar hi, Scalar mult) {
       if (lo > -inf) pr = std::max(pr, lo - v);
