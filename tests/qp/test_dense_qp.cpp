@@ -518,6 +518,44 @@ TEST(DenseQp, WarmStartMatchesColdAndSavesIterations) {
   RecordProperty("iterations_cold", it_cold);
 }
 
+TEST(DenseQp, WarmStartFarFromTheUnconstrainedMinimiserGivesTheColdSolution) {
+  // H = diag(1e-3, 7.2), |g1| up to 2.3e278: the unconstrained minimiser z0 = -H^-1 g is
+  // 1e153 and more away from the solutions. The warm start's multipliers, from b - N'z0,
+  // carry the rounding eps |n| |z0|; in the third solve the row 1.4e5 z1 - 2 z2 <= 7.45
+  // has the true multiplier -18.4 but came out +1.7e142, the wrong active set was
+  // accepted and z2 = -3.73 returned for the optimum 1.39 (regression of fuzz_dense_qp;
+  // exact data of its input). Reference: the closed form of the optimum with only the box
+  // z1 <= 1.7e-77 active, z2 = -g2 / h22, w1 = -g1 - h11 z1, and a cold solve. Tolerances:
+  // 4 eps relative (one or two roundings in each quantity).
+  Eigen::Matrix2d h;
+  h << 0x1.0624dd2f1a9fcp-10, 0, 0, 0x1.cd3760fe08edbp+2;
+  Eigen::Matrix2d c;
+  c << -1.5, -1.5, 0x1.08a8ac30060dbp+17, -2;
+  const double inf = std::numeric_limits<double>::infinity();
+  using Qp = rtoc::DenseQp<double, rtoc::Dynamic, rtoc::Dynamic>;
+  Qp warm({}, 2, 2);
+  Eigen::Vector2d g(-0x1.9f9f9f9f9f9f8p+924, -7.5), lb(-5, -inf), ub(inf, 0x1.dd089d089d088p+2);
+  Eigen::Vector2d zlb(-inf, -inf), zub(0x1.1138d138d138cp+2, inf);
+  ASSERT_EQ(warm.solve(h, g, c, lb, ub, zlb, zub).status, Status::Success);
+  g << -0x1.38d352e5096afp+498, -0x1.3ffd7ffd7ffd8p+3;
+  lb(0) = -inf;
+  ASSERT_EQ(warm.solve(g, c, lb, ub, zlb, zub).status, Status::Success);
+  zlb(0) = -0x1.7e43c8800759cp+996;
+  zub(0) = 0x1.00000fffff9f9p-255;
+  ASSERT_EQ(warm.solve(g, c, lb, ub, zlb, zub).status, Status::Success);
+  Qp cold(rtoc::DenseQpSettings<double>{500, 1e3 * 2.2e-16, 1e4 * 2.2e-16, false}, 2, 2);
+  ASSERT_EQ(cold.solve(h, g, c, lb, ub, zlb, zub).status, Status::Success);
+  const double e4 = 4 * std::numeric_limits<double>::epsilon();
+  const double z2 = -g(1) / h(1, 1);
+  for (const Qp* qp : {&warm, &cold}) {
+    EXPECT_NEAR(qp->solution()(0), zub(0), e4 * zub(0));
+    EXPECT_NEAR(qp->solution()(1), z2, e4 * std::abs(z2));
+    EXPECT_NEAR(qp->box_multipliers()(0), -g(0), e4 * std::abs(g(0)));
+    EXPECT_EQ(qp->multipliers()(1), 0.0);
+    EXPECT_EQ(qp->box_multipliers()(1), 0.0);
+  }
+}
+
 // Same problems through fixed-size and Dynamic instantiations, and in float.
 // Fixed vs Dynamic: identical arithmetic up to vectorisation order -> 1e-12.
 // float: the data are O(1) and cond(H) <= ~30, so 1e-4 (~1e3 float epsilons).

@@ -47,8 +47,9 @@
 /// last successful solve is factorised directly (no steps), the equality-constrained
 /// minimiser `x = x0 + J1 R u`, `u = (R'R)^{-1}(b - N' x0)`, `x0 = -H^{-1} g`, is
 /// formed, and if all its inequality multipliers are >= 0 it is a valid GI start
-/// (the optimum over the warm constraints taken as inequalities); otherwise the
-/// solver starts cold. Either way the result is the exact GI optimum; a warm start
+/// (the optimum over the warm constraints taken as inequalities); otherwise, or when
+/// `|x0|_inf > ptol / (64 eps) |x|_inf` (the multipliers' rounding, eps |n| |x0|, could
+/// then flip their signs), the solver starts cold. Either way the result is the exact GI optimum; a warm start
 /// only saves iterations.
 ///
 /// Memory: everything is allocated in the constructor; `set_hessian()` and
@@ -787,6 +788,14 @@ class DenseQp {
       rq.template triangularView<Eigen::Upper>().solveInPlace(u_.head(q));
       x_.noalias() += j_.leftCols(q) * tmp_.head(q);
       if (with_warm) {
+        // Rejected (cold start) when x0 = -H^{-1} g is farther than ptol / (64 eps) |x|
+        // from x, where the main loop would refine x onto the active set: u then carries
+        // the rounding eps |n| |x0| of N'x0, which can exceed its true value and flip its
+        // sign (H = 1e-3, |g| = 1e150, |x| = 3.7: a row multiplier of -18.4 came out
+        // +1.7e142 and a wrong active set was accepted). The cold start builds u by GI's
+        // steps instead.
+        const Scalar far = settings_.primal_tolerance / (Scalar(64) * std::numeric_limits<Scalar>::epsilon());
+        if (!(x0_.cwiseAbs().maxCoeff() <= far * x_.cwiseAbs().maxCoeff())) return Status::Infeasible;
         for (Index k = q_eq; k < q; ++k)
           if (u_(k) < Scalar(0)) return Status::Infeasible;
       }
