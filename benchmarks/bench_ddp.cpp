@@ -1,6 +1,7 @@
 // iLQR / box-DDP: time to convergence and per iteration on the canonical cart-pole
 // swing-up (N = 200, dt = 0.02, RK4) and the 13-state quadrotor point-to-point
-// problem (N = 40, dt = 0.05), fixed vs Dynamic horizon, with and without bounds.
+// problem (N = 40, dt = 0.05), fixed vs Dynamic horizon, with and without bounds,
+// Gauss-Newton and second-order (finite-difference dynamics curvature) backward passes.
 // Counters: iterations (accepted steps), us_per_iter = time / iterations, cost.
 #include <benchmark/benchmark.h>
 
@@ -59,10 +60,16 @@ void run(benchmark::State& st, Solver& solver, const X& x0, const U& u0) {
                                                   benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+rtoc::IlqrSettings<double> settings(bool second_order) {
+  rtoc::IlqrSettings<double> s;
+  if (second_order) s.dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  return s;
+}
+
 template <int N>
-void BM_CartPole(benchmark::State& st, double bound) {
+void BM_CartPole(benchmark::State& st, double bound, bool second_order = false) {
   const CartPoleProblem p = cartpole_problem(bound);
-  rtoc::IlqrSolver<CartPoleProblem, N> solver(p, {}, 200);
+  rtoc::IlqrSolver<CartPoleProblem, N> solver(p, settings(second_order), 200);
   run(st, solver, Eigen::Vector4d::Zero(), std::vector<U1>(200, U1::Zero()));
 }
 
@@ -94,9 +101,9 @@ void BM_CartPoleFddpStraightLine(benchmark::State& st) {
 }
 
 template <int N>
-void BM_Quadrotor(benchmark::State& st) {
+void BM_Quadrotor(benchmark::State& st, bool second_order = false) {
   const QuadProblem p = quad_problem();
-  rtoc::IlqrSolver<QuadProblem, N> solver(p, {}, 40);
+  rtoc::IlqrSolver<QuadProblem, N> solver(p, settings(second_order), 40);
   const Quad quad;
   run(st, solver, quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(40, quad.hover_input()));
 }
@@ -109,6 +116,10 @@ void BM_CartPoleBox3_Fixed(benchmark::State& st) { BM_CartPole<200>(st, 3.0); }
 void BM_CartPoleBox3_Dynamic(benchmark::State& st) { BM_CartPole<rtoc::Dynamic>(st, 3.0); }
 void BM_Quadrotor_Fixed(benchmark::State& st) { BM_Quadrotor<40>(st); }
 void BM_Quadrotor_Dynamic(benchmark::State& st) { BM_Quadrotor<rtoc::Dynamic>(st); }
+// Second-order backward pass (DynamicsHessian::FiniteDifference).
+void BM_CartPoleBox10_SecondOrder(benchmark::State& st) { BM_CartPole<200>(st, 10.0, true); }
+void BM_CartPoleBox3_SecondOrder(benchmark::State& st) { BM_CartPole<200>(st, 3.0, true); }
+void BM_Quadrotor_SecondOrder(benchmark::State& st) { BM_Quadrotor<40>(st, true); }
 
 BENCHMARK(BM_CartPoleBox10_Fixed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleBox10_Dynamic)->Unit(benchmark::kMillisecond);
@@ -118,5 +129,8 @@ BENCHMARK(BM_CartPoleUnbounded)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleFddpStraightLine)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Quadrotor_Fixed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Quadrotor_Dynamic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CartPoleBox10_SecondOrder)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CartPoleBox3_SecondOrder)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Quadrotor_SecondOrder)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

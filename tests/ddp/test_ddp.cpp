@@ -739,6 +739,90 @@ TEST(Ilqr, QuadrotorPointToPointIsStationaryOnTheManifold) {
               g0.max_free);
 }
 
+// ==================================================== second-order (DDP) mode
+
+rtoc::IlqrSettings<double> second_order_settings() {
+  rtoc::IlqrSettings<double> s;
+  s.dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  return s;
+}
+
+TEST(Ilqr, SecondOrderModeOnTheLqProblemIsTheGaussNewtonStep) {
+  // Linear dynamics: the Jacobians are the same at every point, so the stored differences
+  // D_j are exactly 0 and the second-order backward pass is the Gauss-Newton one, bit for
+  // bit; both equal the dense KKT solve (1e-9 as in LqProblemOneIterationMatchesDenseKkt).
+  const DIProblem p = lq_problem();
+  std::vector<Eigen::Vector4d> xs_ref;
+  std::vector<Eigen::Vector2d> us_ref;
+  lq_kkt(p, xs_ref, us_ref);
+  rtoc::IlqrSettings<double> gn;
+  gn.lambda_init = 0;
+  rtoc::IlqrSettings<double> so = second_order_settings();
+  so.lambda_init = 0;
+  rtoc::IlqrSolver<DIProblem, kLqN> a(p, gn), b(p, so);
+  const std::vector<Eigen::Vector2d> u0(kLqN, Eigen::Vector2d::Zero());
+  ASSERT_EQ(a.solve(kLqX0, u0).status, Status::Success);
+  const auto& info = b.solve(kLqX0, u0);
+  ASSERT_EQ(info.status, Status::Success);
+  EXPECT_EQ(info.iterations, 1);
+  double err = 0;
+  for (Index k = 0; k < kLqN; ++k) {
+    EXPECT_EQ(b.inputs()[std::size_t(k)], a.inputs()[std::size_t(k)]);
+    err = std::max(err, (b.inputs()[std::size_t(k)] - us_ref[std::size_t(k)]).lpNorm<Eigen::Infinity>());
+  }
+  EXPECT_LE(err, 1e-9);
+}
+
+template <typename Problem, int N, typename X, typename U>
+void expect_second_order_reaches_the_gauss_newton_optimum(const Problem& p, const X& x0, const U& u0,
+                                                           int min_ratio, const char* name) {
+  rtoc::IlqrSolver<Problem, N> gn(p), so(p, second_order_settings());
+  Recorder<double> rec;
+  so.set_callback(&Recorder<double>::record, &rec);
+  const auto& a = gn.solve(x0, u0);
+  const auto& b = so.solve(x0, u0);
+  ASSERT_EQ(a.status, Status::Success);
+  ASSERT_EQ(b.status, Status::Success);
+  // Both stop at -dV1 <= 2.2e-12 (1 + J), so each cost is within ~1e-11 (1 + J) of the
+  // local minimum's: 1e-10 relative leaves a factor 10.
+  EXPECT_NEAR(b.cost, a.cost, 1e-10 * (1 + a.cost)) << name;
+  // Stationary by an independent measure (as CartPoleCanonicalIsFirstOrderStationary).
+  const GradientCheck g = fd_gradient(p, x0, so.inputs());
+  const GradientCheck g0 = fd_gradient(p, x0, u0);
+  EXPECT_LE(g.max_free, 1e-5 * g0.max_free) << name;
+  EXPECT_LE(g.max_wrong_sign, 1e-5) << name;
+  for (const auto& u : so.inputs()) {
+    EXPECT_TRUE((u.array() >= p.lower.array()).all() && (u.array() <= p.upper.array()).all()) << name;
+  }
+  double du = 0;
+  for (std::size_t k = 0; k < so.inputs().size(); ++k)
+    du = std::max(du, (so.inputs()[k] - gn.inputs()[k]).template lpNorm<Eigen::Infinity>());
+  expect_monotone(rec);
+  // The Newton step of the full model converges quadratically where Gauss-Newton is linear
+  // (canonical cart-pole, measured: 29 against 413 accepted steps).
+  EXPECT_LE(min_ratio * b.iterations, a.iterations) << name;
+  std::printf("[ %s ] second order: %d iterations (Gauss-Newton %d), cost %.10f (GN %.10f), "
+              "max |u - u_GN| %.2e, max free |dJ/du| %.2e\n",
+              name, b.iterations, a.iterations, b.cost, a.cost, du, g.max_free);
+}
+
+TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheCartPoleInAFractionOfTheSteps) {
+  const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
+  expect_second_order_reaches_the_gauss_newton_optimum<CartPoleProblem<double>, kCartPoleN>(
+      cartpole_problem<double>(10.0), Eigen::Vector4d::Zero(), u0, 8, "cart-pole |u|<=10");
+  expect_second_order_reaches_the_gauss_newton_optimum<CartPoleProblem<double>, kCartPoleN>(
+      cartpole_problem<double>(3.0), Eigen::Vector4d::Zero(), u0, 4, "cart-pole |u|<=3");
+}
+
+TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheQuadrotor) {
+  // On the manifold the differences also carry the change of the tangent frames (the
+  // retraction's second-order term, which Gauss-Newton drops too); the optimum is the same.
+  const Quad quad;
+  expect_second_order_reaches_the_gauss_newton_optimum<QuadProblem, kQuadN>(
+      quad_problem(), quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(kQuadN, quad.hover_input()),
+      2, "quadrotor");
+}
+
 // ============================================================= allocation, statuses
 
 TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
@@ -747,6 +831,7 @@ TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
   rtoc::IlqrSolver<CartPoleProblem<double>> dyn(p, {}, kCartPoleN);
   const QuadProblem pq = quad_problem();
   rtoc::IlqrSolver<QuadProblem, kQuadN> quad_solver(pq);
+  rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> second_order(p, second_order_settings());
   const Quad quad;
   const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
   const std::vector<Eigen::Vector4d> uq(kQuadN, quad.hover_input());
@@ -759,7 +844,9 @@ TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
   const Status c = fixed.solve(Eigen::Vector4d::Zero(), xs0, u0).status;  // FDDP path
   const Status d = quad_solver.solve(quad.hover_state(Quad::V3(0, 0, 1)), uq).status;
   const Status e = fixed.solve(Eigen::Vector4d::Zero()).status;  // warm start
+  const Status f = second_order.solve(Eigen::Vector4d::Zero(), u0).status;
   EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(f, Status::Success);
   EXPECT_EQ(a, Status::Success);
   EXPECT_EQ(b, Status::Success);
   EXPECT_EQ(c, Status::Success);
@@ -840,6 +927,14 @@ TEST_F(IlqrBadInput, NanInStateGuess) {
   std::vector<Eigen::Vector4d> xs(kLqN + 1, Eigen::Vector4d::Zero());
   xs[3](2) = kNan;
   solver_.solve(kLqX0, xs, u0_);
+  expect_untouched();
+}
+
+TEST_F(IlqrBadInput, SecondOrderModeSelectedAfterConstructionIsInvalidInput) {
+  // Its storage is allocated by the constructor only when the constructor's settings ask
+  // for it (solve() never allocates).
+  solver_.settings().dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  solver_.solve(kLqX0, u0_);
   expect_untouched();
 }
 

@@ -2,7 +2,8 @@
 /// \file
 /// \brief `rtoc::IlqrSolver`: Gauss–Newton iLQR with input boxes (box-DDP) and the
 /// feasibility-driven multiple-shooting mode (FDDP), in the tangent space of the
-/// model's state manifold.
+/// model's state manifold; optionally the full second-order (DDP) backward pass with the
+/// dynamics' curvature from finite differences of the Jacobians.
 ///
 /// Papers implemented:
 /// - W. Li, E. Todorov, "Iterative linear quadratic regulator design for nonlinear
@@ -14,7 +15,11 @@
 ///   programming", ICRA 2014 (box-QP for k, clamped rows of K zeroed);
 /// - C. Mastalli et al., "Crocoddyl: An efficient and versatile framework for
 ///   multi-contact optimal control", ICRA 2020, Sec. IV (FDDP: gaps carried in the
-///   backward pass, closed by the nonlinear rollout, acceptance of cost increases).
+///   backward pass, closed by the nonlinear rollout, acceptance of cost increases);
+/// - D. Q. Mayne, "A second-order gradient method for determining optimal trajectories of
+///   non-linear discrete-time systems", Int. J. Control 3(1), 1966; D. H. Jacobson,
+///   D. Q. Mayne, "Differential Dynamic Programming", Elsevier 1970 (the second-order
+///   terms V_x' F_zz of the backward pass, DynamicsHessian::FiniteDifference).
 ///
 /// Math-to-code map (tangent coordinates dx; `(+)`, `(-)` the manifold's integrate/difference):
 /// ```
@@ -25,6 +30,9 @@
 ///                 v+   = V_x,k+1 + V_xx,k+1 d_{k+1}
 ///                 Q_x  = l_x + A'v+            Q_u  = l_u + B'v+
 ///                 Q_xx = l_xx + A'V_xx A       Q_uu = l_uu + B'V_xx B     Q_ux = l_ux + B'V_xx A
+///                 DynamicsHessian::FiniteDifference, z = (dx, u), J = [A B]:
+///                 H = d/dz (J' v+) (jacobian_differences(), dynamics_curvature()),
+///                 Q_xx += H_xx, Q_uu += H_uu, Q_ux += H_ux                       (DDP)
 ///                 regularised: Q_uu + lambda I           (RegularizationMode::ControlHessian)
 ///                          or  Q_uu + lambda B'B, Q_ux + lambda B'A  (ValueHessian: V_xx + lambda I)
 ///                 k = -Q_uu^-1 Q_u,  K = -Q_uu^-1 Q_ux   (unbounded, Cholesky)
@@ -75,6 +83,18 @@ enum class RegularizationMode : int {
   ValueHessian,    ///< V_xx + lambda I in Q_uu and Q_ux (Tassa et al. 2012, eq. 10)
 };
 
+/// \brief Curvature of the dynamics in the backward pass.
+enum class DynamicsHessian : int {
+  /// Dropped: Q_xx = l_xx + A'V_xx A etc. (Gauss–Newton iLQR). Converges linearly where
+  /// the value gradient V_x times the dynamics' curvature is not small at the optimum.
+  GaussNewton,
+  /// Added: the Hessian of v+'F(x,u) in (dx, u), from forward differences of the
+  /// Jacobians (ndx + nu extra `step_tangent` calls per stage and backward pass); the
+  /// Newton step of DDP (Mayne 1966, Jacobson & Mayne 1970), quadratic convergence near a
+  /// minimiser where the full Q_uu is positive definite.
+  FiniteDifference,
+};
+
 /// \brief Settings of IlqrSolver (units: cost units unless stated).
 template <typename Scalar>
 struct IlqrSettings {
@@ -94,6 +114,8 @@ struct IlqrSettings {
   /// increase is accepted (>= 1); Crocoddyl's `th_acceptnegstep` = 2.
   Scalar infeasible_increase = Scalar(2);
   BoxQpSettings<Scalar> box_qp;  ///< settings of the per-stage box QP (Tassa 2014 defaults)
+  /// Gauss–Newton (default, iLQR) or the dynamics' curvature by finite differences (DDP).
+  DynamicsHessian dynamics_hessian = DynamicsHessian::GaussNewton;
 
   /// \brief Success, or InvalidInput when a field is outside its documented range.
   Status validate() const noexcept {
@@ -103,7 +125,9 @@ struct IlqrSettings {
                       lambda_init <= lambda_max && lambda_factor > Scalar(1) &&
                       std::isfinite(lambda_factor) && alpha_min > Scalar(0) &&
                       alpha_min <= Scalar(1) && armijo > Scalar(0) && armijo < Scalar(1) &&
-                      infeasible_increase >= Scalar(1) && std::isfinite(infeasible_increase);
+                      infeasible_increase >= Scalar(1) && std::isfinite(infeasible_increase) &&
+                      (dynamics_hessian == DynamicsHessian::GaussNewton ||
+                       dynamics_hessian == DynamicsHessian::FiniteDifference);
     return good ? box_qp.validate() : Status::InvalidInput;
   }
 };
@@ -160,6 +184,7 @@ class IlqrSolver {
   using TangentInputMat = Mat<Scalar, NDX, NU>;       ///< ndx x nu
   using GainMat = Mat<Scalar, NU, NDX>;               ///< nu x ndx (feedback gain)
   using InputMat = SqMat<Scalar, NU>;                 ///< nu x nu
+  static constexpr int NZ = (NDX == Dynamic || NU == Dynamic) ? Dynamic : NDX + NU;  ///< ndx + nu
   using StateTrajectory = std::vector<State>;         ///< N+1 states
   using InputTrajectory = std::vector<Input>;         ///< N inputs
   using GainTrajectory = std::vector<GainMat>;        ///< N feedback gains
@@ -209,6 +234,10 @@ class IlqrSolver {
     qu_ = zu; quk_ = zu; lbk_ = zu; ubk_ = zu; du_ = zu;
     quu_ = zu2; quu_r_ = zu2;
     qux_ = zk; qux_r_ = zk;
+    xfd_ = zx; ufd_ = zu; xnfd_ = zx; afd_ = zt2; bfd_ = zb; tfd_ = zt;
+    hzz_ = SqMat<Scalar, NZ>::Zero(ndx_ + nu_, ndx_ + nu_);
+    if (settings.dynamics_hessian == DynamicsHessian::FiniteDifference)
+      djac_.assign(n, JacobianDifferences::Zero(ndx_, (ndx_ + nu_) * (ndx_ + nu_)));
   }
 
   /// \brief Solve from a control guess (iLQR / box-DDP): the initial state trajectory
@@ -316,8 +345,11 @@ class IlqrSolver {
   bool check_inputs(const State& x0, const StateTrajectory* xs, const InputTrajectory& us) {
     assert(x0.size() == nx_ && Index(us.size()) == n_ && "IlqrSolver::solve: size mismatch");
     assert((xs == nullptr || Index(xs->size()) == n_ + 1) && "IlqrSolver::solve: size mismatch");
+    // FiniteDifference needs the storage the constructor allocates only when its settings
+    // ask for it; selected later through settings(), it is InvalidInput.
     bool good = settings_.validate() == Status::Success && problem_.validate(n_) == Status::Success &&
-                all_finite(x0);
+                all_finite(x0) &&
+                (settings_.dynamics_hessian == DynamicsHessian::GaussNewton || !djac_.empty());
     for (std::size_t k = 0; good && k < us.size(); ++k) good = all_finite(us[k]);
     if (xs != nullptr)
       for (std::size_t k = 0; good && k < xs->size(); ++k) good = all_finite((*xs)[k]);
@@ -327,6 +359,10 @@ class IlqrSolver {
     }
     if (!good) fail(Status::InvalidInput);
     return good;
+  }
+
+  bool second_order() const noexcept {
+    return settings_.dynamics_hessian == DynamicsHessian::FiniteDifference;
   }
 
   void increase_lambda() {
@@ -452,6 +488,7 @@ class IlqrSolver {
     for (Index k = 0; k < n_; ++k) {
       if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success)
         return false;
+      if (second_order() && !jacobian_differences(k)) return false;
       if (!feasible_) {
         Manifold::difference(xs_[k + 1], xnext_, gaps_[k + 1]);
         gap_norm_ = std::max(gap_norm_, Scalar(gaps_[k + 1].template lpNorm<Eigen::Infinity>()));
@@ -511,6 +548,12 @@ class IlqrSolver {
       quu_.noalias() += b.transpose() * vb_;
       qux_ = lux_[k];
       qux_.noalias() += b.transpose() * va_;
+      if (second_order()) {
+        dynamics_curvature(k);
+        qxx_ += hzz_.topLeftCorner(ndx_, ndx_);
+        quu_ += hzz_.bottomRightCorner(nu_, nu_);
+        qux_ += hzz_.bottomLeftCorner(nu_, ndx_);
+      }
       quu_r_ = quu_;
       qux_r_ = qux_;
       if (lambda_ > Scalar(0)) {
@@ -575,6 +618,46 @@ class IlqrSolver {
       dv2_ += Scalar(0.5) * kf.dot(quk_);
     }
     return std::isfinite(dv1_) && std::isfinite(dv2_);
+  }
+
+  // Dynamics curvature for DynamicsHessian::FiniteDifference, z = (dx, u), J = [A B]:
+  // linearize() stores D_j = (J(z + h e_j) - J(z)) / h for every direction j of z (x
+  // perturbed along the tangent basis vector, x (+) h e_j with h = sqrt(eps) max(1,
+  // |x_k|_inf); u_j by h = sqrt(eps) max(1, |u_j|)); the backward pass forms
+  // hzz_ = d/dz (J' v+) column by column, hzz_(:, j) = D_j' v+, and symmetrises it.
+  // Truncation error O(h |F'''|), rounding O(eps |J| / h): both ~sqrt(eps) relative, which
+  // keeps the Newton step's rate far above Gauss–Newton's; the gradient Q_u, and so the
+  // stationarity reached, stays exact. Stored per linearisation because the backward pass
+  // is repeated when the regularisation grows.
+  bool jacobian_differences(Index k) {
+    const Scalar sqrt_eps = std::sqrt(std::numeric_limits<Scalar>::epsilon());
+    const Index nz = ndx_ + nu_;
+    JacobianDifferences& dj = djac_[std::size_t(k)];
+    for (Index j = 0; j < nz; ++j) {
+      Scalar h;
+      ufd_ = us_[k];
+      if (j < ndx_) {
+        tfd_.setZero();
+        h = sqrt_eps * std::max(Scalar(1), Scalar(xs_[k].template lpNorm<Eigen::Infinity>()));
+        tfd_(j) = h;
+        Manifold::integrate(xs_[k], tfd_, xfd_);
+      } else {
+        xfd_ = xs_[k];
+        ufd_(j - ndx_) += sqrt_eps * std::max(Scalar(1), Scalar(std::abs(ufd_(j - ndx_))));
+        h = ufd_(j - ndx_) - us_[k](j - ndx_);  // the step actually taken
+      }
+      if (problem_.integrator.step_tangent(xfd_, ufd_, xnfd_, afd_, bfd_) != Status::Success) return false;
+      dj.middleCols(j * nz, ndx_) = (afd_ - a_[k]) / h;
+      dj.middleCols(j * nz + ndx_, nu_) = (bfd_ - b_[k]) / h;
+    }
+    return all_finite(dj);
+  }
+
+  void dynamics_curvature(Index k) {
+    const Index nz = ndx_ + nu_;
+    const JacobianDifferences& dj = djac_[std::size_t(k)];
+    for (Index j = 0; j < nz; ++j) hzz_.col(j).noalias() = dj.middleCols(j * nz, nz).transpose() * vplus_;
+    symmetrize(hzz_);
   }
 
   // Infeasible iterate: dV1, dV2 of the affine model by one linear rollout at alpha = 1
@@ -663,6 +746,15 @@ class IlqrSolver {
   GainMat qux_, qux_r_;
   BoxQp<Scalar, NU> box_;
   Cholesky<Scalar, NU> chol_;
+  // DynamicsHessian::FiniteDifference workspace
+  State xfd_, xnfd_;
+  Input ufd_;
+  TangentMat afd_;
+  TangentInputMat bfd_;
+  Tangent tfd_;
+  SqMat<Scalar, NZ> hzz_;
+  using JacobianDifferences = Eigen::Matrix<Scalar, NDX, Eigen::Dynamic>;  ///< [D_0 ... D_nz-1]
+  std::vector<JacobianDifferences> djac_;  ///< per stage; allocated only for FiniteDifference
   // iteration state
   Scalar cost_ = Scalar(0), dv1_ = Scalar(0), dv2_ = Scalar(0), grad_norm_ = Scalar(0);
   Scalar gap_norm_ = Scalar(0), lambda_ = Scalar(0), delta_ = Scalar(1);
