@@ -232,6 +232,61 @@ TEST(CartPole, JacobiansMatchFiniteDifferences) {
   }
 }
 
+// The cart-pole's combined f_and_jacobians (used by the integrators) must be f and
+// jacobians exactly; a model without the hook (same f and jacobians by delegation) must
+// give Rk4 and Euler steps with the same bits.
+struct CartPoleWithoutHook {
+  using Scalar = double;
+  static constexpr int nx = 4;
+  static constexpr int nu = 1;
+  using State = CartPole::State;
+  using Input = CartPole::Input;
+  using StateJacobian = CartPole::StateJacobian;
+  using InputJacobian = CartPole::InputJacobian;
+  using Manifold = CartPole::Manifold;
+  CartPole m;
+  constexpr rtoc::Index state_dim() const noexcept { return nx; }
+  constexpr rtoc::Index input_dim() const noexcept { return nu; }
+  void f(const State& x, const Input& u, State& xdot) const noexcept { m.f(x, u, xdot); }
+  void jacobians(const State& x, const Input& u, StateJacobian& fx, InputJacobian& fu) const noexcept {
+    m.jacobians(x, u, fx, fu);
+  }
+};
+
+TEST(CartPole, CombinedEvaluationIsFAndJacobiansBitForBit) {
+  static_assert(rtoc::detail::has_f_and_jacobians<CartPole>::value, "the cart-pole has the hook");
+  static_assert(!rtoc::detail::has_f_and_jacobians<CartPoleWithoutHook>::value, "the wrapper has not");
+  const CartPole m;
+  rtoc::Rk4<CartPole> rk(m, 0.05);
+  rtoc::Rk4<CartPoleWithoutHook> rk_plain(CartPoleWithoutHook{m}, 0.05);
+  rtoc::Euler<CartPole> eu(m, 0.05);
+  rtoc::Euler<CartPoleWithoutHook> eu_plain(CartPoleWithoutHook{m}, 0.05);
+  for (int t = 0; t < 200; ++t) {
+    const CartPole::State x = random_cartpole_state();
+    const CartPole::Input u(uniform(-10, 10));
+    CartPole::State xd1, xd2;
+    CartPole::StateJacobian fx1, fx2;
+    CartPole::InputJacobian fu1, fu2;
+    m.f(x, u, xd1);
+    m.jacobians(x, u, fx1, fu1);
+    m.f_and_jacobians(x, u, xd2, fx2, fu2);
+    EXPECT_EQ(xd1, xd2);
+    EXPECT_EQ(fx1, fx2);
+    EXPECT_EQ(fu1, fu2);
+    CartPole::State n1, n2;
+    ASSERT_EQ(rk.step(x, u, n1, fx1, fu1), Status::Success);
+    ASSERT_EQ(rk_plain.step(x, u, n2, fx2, fu2), Status::Success);
+    EXPECT_EQ(n1, n2);
+    EXPECT_EQ(fx1, fx2);
+    EXPECT_EQ(fu1, fu2);
+    ASSERT_EQ(eu.step(x, u, n1, fx1, fu1), Status::Success);
+    ASSERT_EQ(eu_plain.step(x, u, n2, fx2, fu2), Status::Success);
+    EXPECT_EQ(n1, n2);
+    EXPECT_EQ(fx1, fx2);
+    EXPECT_EQ(fu1, fu2);
+  }
+}
+
 // Independent check of f: the Euler–Lagrange equations of the cart-pole Lagrangian
 // (point mass m_p on a massless rod) must hold at every state.
 TEST(CartPole, SatisfiesLagrangeEquations) {

@@ -21,6 +21,10 @@
 ///   // optional: out = fx * m skipping the structural zeros of fx (used by Rk4)
 ///   template <int K> static void jacobian_product(const StateJacobian& fx,
 ///                                                 const Mat<S, nx, K>& m, Mat<S, nx, K>& out);
+///   // optional: f and jacobians in one call, sharing work (used by Rk4 and Euler;
+///   // must give the same values as the two calls)
+///   void f_and_jacobians(const State& x, const Input& u, State& xdot,
+///                        StateJacobian& fx, InputJacobian& fu) const;
 /// };
 /// \endcode
 /// Jacobians are analytic and in ambient coordinates; `rtoc::Rk4` chains them into

@@ -63,6 +63,28 @@ void jacobian_product(const Model&, const A& fx, const X& m, X& out) {
   }
 }
 
+template <typename M, typename = void>
+struct has_f_and_jacobians : std::false_type {};
+template <typename M>
+struct has_f_and_jacobians<
+    M, std::void_t<decltype(std::declval<const M&>().f_and_jacobians(
+           std::declval<const typename M::State&>(), std::declval<const typename M::Input&>(),
+           std::declval<typename M::State&>(), std::declval<typename M::StateJacobian&>(),
+           std::declval<typename M::InputJacobian&>()))>> : std::true_type {};
+
+/// `xdot = f(x, u)` with `fx, fu`. A model may provide `f_and_jacobians(x, u, xdot, fx,
+/// fu)` to share work between the two (the cart-pole shares sin and cos: a libm call is
+/// not merged across two functions, as it may set errno); otherwise `f` then `jacobians`.
+template <typename Model, typename X, typename U, typename A, typename B>
+void f_and_jacobians(const Model& m, const X& x, const U& u, X& xdot, A& fx, B& fu) {
+  if constexpr (has_f_and_jacobians<Model>::value) {
+    m.f_and_jacobians(x, u, xdot, fx, fu);
+  } else {
+    m.f(x, u, xdot);
+    m.jacobians(x, u, fx, fu);
+  }
+}
+
 /// Shared state, public step interface and tangent-space mapping of the explicit
 /// integrators. `Derived::compute(x, u, with_jacobians)` fills `xn_` (and `fx_`,
 /// `fu_` when asked) and returns `finish(with_jacobians)`.
@@ -245,8 +267,7 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     auto& fx = this->fx_;
     auto& fu = this->fu_;
     // Stage 1
-    m.f(x, u, k1_);
-    m.jacobians(x, u, dkx_[0], dku_[0]);
+    detail::f_and_jacobians(m, x, u, k1_, dkx_[0], dku_[0]);
     fx.setIdentity();
     fx += (h / 6) * dkx_[0];
     fu = (h / 6) * dku_[0];
@@ -258,8 +279,7 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     for (int i = 0; i < 3; ++i) {
       const int prev = i & 1, cur = prev ^ 1;
       xs_ = x + c[i] * (*kprev[i]);
-      m.f(xs_, u, *k[i]);
-      m.jacobians(xs_, u, a_, b_);
+      detail::f_and_jacobians(m, xs_, u, *k[i], a_, b_);
       // dk_cur = A_i + c A_i dk_prev (and B_i + c A_i dk_prev^u)
       detail::jacobian_product(m, a_, dkx_[prev], dkx_[cur]);
       dkx_[cur] *= c[i];
@@ -303,9 +323,10 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
 
  private:
   Status compute(const State& x, const Input& u, bool with_jacobians) {
-    this->model_.f(x, u, k_);
-    if (with_jacobians) {
-      this->model_.jacobians(x, u, this->fx_, this->fu_);
+    if (!with_jacobians) {
+      this->model_.f(x, u, k_);
+    } else {
+      detail::f_and_jacobians(this->model_, x, u, k_, this->fx_, this->fu_);
       this->fx_ *= this->dt_;
       this->fx_.diagonal().array() += Scalar(1);
       this->fu_ *= this->dt_;

@@ -48,8 +48,35 @@ struct CartPole {
 
   /// \brief Continuous dynamics `xdot = f(x, u)`.
   void f(const State& x, const Input& u, State& xdot) const noexcept {
+    f_sc(x, u, std::sin(x(1)), std::cos(x(1)), xdot);
+  }
+
+  /// \brief Analytic Jacobians `fx = df/dx` (4x4), `fu = df/du` (4x1).
+  void jacobians(const State& x, const Input& u, StateJacobian& fx, InputJacobian& fu) const noexcept {
+    jacobians_sc(x, u, std::sin(x(1)), std::cos(x(1)), fx, fu);
+  }
+
+  /// \brief `f` and `jacobians` in one call, sharing sin(theta) and cos(theta) (the
+  /// integrators use it when a model has it; the same values, bit for bit).
+  void f_and_jacobians(const State& x, const Input& u, State& xdot, StateJacobian& fx,
+                       InputJacobian& fu) const noexcept {
+    const S s = std::sin(x(1)), c = std::cos(x(1));
+    f_sc(x, u, s, c, xdot);
+    jacobians_sc(x, u, s, c, fx, fu);
+  }
+
+  /// \brief Total mechanical energy (conserved for u = 0), potential zero at the hinge.
+  S energy(const State& x) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
-    const S s = std::sin(x(1)), c = std::cos(x(1)), thd = x(3);
+    const S c = std::cos(x(1)), pd = x(2), thd = x(3);
+    return S(0.5) * (mc + mp) * pd * pd + mp * l * c * pd * thd + S(0.5) * mp * l * l * thd * thd -
+           mp * g * l * c;
+  }
+
+ private:
+  void f_sc(const State& x, const Input& u, S s, S c, State& xdot) const noexcept {
+    const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
+    const S thd = x(3);
     const S d = mc + mp * s * s;
     xdot(0) = x(2);
     xdot(1) = thd;
@@ -57,10 +84,9 @@ struct CartPole {
     xdot(3) = (-u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s) / (l * d);
   }
 
-  /// \brief Analytic Jacobians `fx = df/dx` (4x4), `fu = df/du` (4x1).
-  void jacobians(const State& x, const Input& u, StateJacobian& fx, InputJacobian& fu) const noexcept {
+  void jacobians_sc(const State& x, const Input& u, S s, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
-    const S s = std::sin(x(1)), c = std::cos(x(1)), thd = x(3);
+    const S thd = x(3);
     const S d = mc + mp * s * s;
     const S dd = S(2) * mp * s * c;  // dD/dtheta
     const S n1 = u(0) + mp * s * (l * thd * thd + g * c);
@@ -80,14 +106,6 @@ struct CartPole {
     fu(1) = S(0);
     fu(2) = S(1) / d;
     fu(3) = -c / (l * d);
-  }
-
-  /// \brief Total mechanical energy (conserved for u = 0), potential zero at the hinge.
-  S energy(const State& x) const noexcept {
-    const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
-    const S c = std::cos(x(1)), pd = x(2), thd = x(3);
-    return S(0.5) * (mc + mp) * pd * pd + mp * l * c * pd * thd + S(0.5) * mp * l * l * thd * thd -
-           mp * g * l * c;
   }
 };
 
