@@ -29,10 +29,6 @@ file(MD5 ${rtoc_fuzz_ignorelist} rtoc_fuzz_ignorelist_md5)
 set(rtoc_fuzz_ignorelist_copy ${CMAKE_CURRENT_BINARY_DIR}/coverage_ignorelist-${rtoc_fuzz_ignorelist_md5}.txt)
 configure_file(${rtoc_fuzz_ignorelist} ${rtoc_fuzz_ignorelist_copy} COPYONLY)
 set(rtoc_fuzz_compile_flags ${rtoc_fuzz_flags} -fsanitize-coverage-ignorelist=${rtoc_fuzz_ignorelist_copy})
-# Targets built with the list. Only fuzz_rti for now: with it, fuzz_dense_qp finds the open
-# finding of docs/robustness.md within seconds, and the CI's 30 s runs must not fail on a
-# known, open finding; the other targets join once it is fixed.
-set(RTOC_FUZZ_EIGEN_UNINSTRUMENTED fuzz_rti)
 list(LENGTH RTOC_FUZZ_TARGETS rtoc_fuzz_len)
 math(EXPR rtoc_fuzz_last "${rtoc_fuzz_len} - 1")
 foreach(i RANGE 0 ${rtoc_fuzz_last} 2)
@@ -42,11 +38,7 @@ foreach(i RANGE 0 ${rtoc_fuzz_last} 2)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE rtoc::rtoc)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  if(name IN_LIST RTOC_FUZZ_EIGEN_UNINSTRUMENTED)
-    target_compile_options(${name} PRIVATE ${rtoc_fuzz_compile_flags})
-  else()
-    target_compile_options(${name} PRIVATE ${rtoc_fuzz_flags})
-  endif()
+  target_compile_options(${name} PRIVATE ${rtoc_fuzz_compile_flags})
   target_link_options(${name} PRIVATE ${rtoc_fuzz_flags})
   rtoc_strict_warnings(${name})
 
