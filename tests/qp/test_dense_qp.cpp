@@ -526,7 +526,10 @@ TEST(DenseQp, WarmStartFarFromTheUnconstrainedMinimiserGivesTheColdSolution) {
   // accepted and z2 = -3.73 returned for the optimum 1.39 (regression of fuzz_dense_qp;
   // exact data of its input). Reference: the closed form of the optimum with only the box
   // z1 <= 1.7e-77 active, z2 = -g2 / h22, w1 = -g1 - h11 z1, and a cold solve. Tolerances:
-  // 4 eps relative (one or two roundings in each quantity).
+  // 4 eps relative (one or two roundings in each quantity), except z1: the refinement onto
+  // the box from a start 1e153 away meets it to the documented primal tolerance,
+  // ptol max(1, |z|) = 3.1e-13 (z1 = 1.7e-77 on x86-64, 0 on aarch64, where the
+  // compiler contracts other multiply-adds).
   Eigen::Matrix2d h;
   h << 0x1.0624dd2f1a9fcp-10, 0, 0, 0x1.cd3760fe08edbp+2;
   Eigen::Matrix2d c;
@@ -548,7 +551,7 @@ TEST(DenseQp, WarmStartFarFromTheUnconstrainedMinimiserGivesTheColdSolution) {
   const double e4 = 4 * std::numeric_limits<double>::epsilon();
   const double z2 = -g(1) / h(1, 1);
   for (const Qp* qp : {&warm, &cold}) {
-    EXPECT_NEAR(qp->solution()(0), zub(0), e4 * zub(0));
+    EXPECT_NEAR(qp->solution()(0), zub(0), 1e3 * std::numeric_limits<double>::epsilon() * std::abs(z2));
     EXPECT_NEAR(qp->solution()(1), z2, e4 * std::abs(z2));
     EXPECT_NEAR(qp->box_multipliers()(0), -g(0), e4 * std::abs(g(0)));
     EXPECT_EQ(qp->multipliers()(1), 0.0);
