@@ -633,12 +633,12 @@ class IlqrSolver {
     const Scalar sqrt_eps = std::sqrt(std::numeric_limits<Scalar>::epsilon());
     const Index nz = ndx_ + nu_;
     JacobianDifferences& dj = djac_[std::size_t(k)];
+    const Scalar hx = sqrt_eps * std::max(Scalar(1), Scalar(xs_[k].template lpNorm<Eigen::Infinity>()));
     for (Index j = 0; j < nz; ++j) {
-      Scalar h;
+      Scalar h = hx;
       ufd_ = us_[k];
       if (j < ndx_) {
         tfd_.setZero();
-        h = sqrt_eps * std::max(Scalar(1), Scalar(xs_[k].template lpNorm<Eigen::Infinity>()));
         tfd_(j) = h;
         Manifold::integrate(xs_[k], tfd_, xfd_);
       } else {
