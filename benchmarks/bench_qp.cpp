@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -217,6 +218,22 @@ void BM_Scaling(benchmark::State& st) {
   run_solver(st, solver, qp, riccati_flops(nx, nx / 2, 20));
 }
 
+/// The scaling series with fixed sizes (one instantiation per nx; same data as BM_Scaling).
+template <int NX>
+void BM_ScalingFixed(benchmark::State& st) {
+  constexpr int NU = NX / 2, NH = 20;
+  const bool boxed = st.range(0) != 0;
+  const DynQp dq = scaling_qp(NX, boxed);
+  rtoc::OcpQp<double, NX, NU, 0, NH> qp;
+  for (Index k = 0; k <= NH; ++k) {
+    qp[k].A = dq[k].A; qp[k].B = dq[k].B; qp[k].Q = dq[k].Q; qp[k].R = dq[k].R;
+    qp[k].lbu = dq[k].lbu; qp[k].ubu = dq[k].ubu;
+  }
+  qp.x0 = dq.x0;
+  auto solver = std::make_unique<rtoc::RiccatiIpm<double, NX, NU, 0, NH>>();
+  run_solver(st, *solver, qp, riccati_flops(NX, NU, NH));
+}
+
 #ifdef RTOC_HAVE_SUITESPARSE
 void BM_CartPoleBoxed_Cholmod(benchmark::State& st) {
   static const auto qp = cartpole_qp(true);
@@ -250,6 +267,12 @@ BENCHMARK(BM_QuadrotorBoxed_Dense);
 BENCHMARK(BM_QuadrotorUnconstrained_Riccati);
 BENCHMARK(BM_Quadrotor_RiccatiPass);
 BENCHMARK(BM_Scaling)->ArgsProduct({{4, 8, 12, 16, 24, 32}, {0, 1}})->ArgNames({"nx", "boxed"});
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 4)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 8)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 12)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 16)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 24)->ArgName("boxed")->Arg(0)->Arg(1);
+BENCHMARK_TEMPLATE(BM_ScalingFixed, 32)->ArgName("boxed")->Arg(0)->Arg(1);
 
 }  // namespace
 

@@ -63,22 +63,30 @@ void mul_sub(D&& dst, const L& l, const R& r) {
 }
 
 /// \brief `B <- (L L')^{-1} B` from the lower triangle of a Cholesky factor `l` (n x n),
-/// by plain forward and back substitution per column: at control-problem sizes this
-/// beats Eigen's blocked triangular solver, which is built for large right-hand sides.
+/// by forward and back substitution row by row over all columns of B at once: one
+/// reciprocal per pivot instead of a division per entry, and independent multiply-adds
+/// across the columns (the column-by-column form is a chain of dependent divisions). At
+/// control-problem sizes this beats Eigen's blocked triangular solver, which is built for
+/// large right-hand sides.
 template <typename LM, typename BM>
 void llt_solve_in_place(const LM& l, BM&& b) noexcept {
-  const Index n = l.rows();
-  for (Index c = 0; c < b.cols(); ++c) {
-    for (Index i = 0; i < n; ++i) {
-      typename LM::Scalar v = b(i, c);
-      for (Index j = 0; j < i; ++j) v -= l(i, j) * b(j, c);
-      b(i, c) = v / l(i, i);
+  using S = typename LM::Scalar;
+  const Index n = l.rows(), m = b.cols();
+  for (Index i = 0; i < n; ++i) {  // L y = b
+    for (Index j = 0; j < i; ++j) {
+      const S lij = l(i, j);
+      for (Index c = 0; c < m; ++c) b(i, c) -= lij * b(j, c);
     }
-    for (Index i = n - 1; i >= 0; --i) {
-      typename LM::Scalar v = b(i, c);
-      for (Index j = i + 1; j < n; ++j) v -= l(j, i) * b(j, c);
-      b(i, c) = v / l(i, i);
+    const S r = S(1) / l(i, i);
+    for (Index c = 0; c < m; ++c) b(i, c) *= r;
+  }
+  for (Index i = n - 1; i >= 0; --i) {  // L' x = y
+    for (Index j = i + 1; j < n; ++j) {
+      const S lji = l(j, i);
+      for (Index c = 0; c < m; ++c) b(i, c) -= lji * b(j, c);
     }
+    const S r = S(1) / l(i, i);
+    for (Index c = 0; c < m; ++c) b(i, c) *= r;
   }
 }
 
