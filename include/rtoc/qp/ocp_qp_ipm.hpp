@@ -36,10 +36,13 @@
 /// The factorisation (everything that depends on W) is computed once per iteration; the
 /// predictor (rc = t lam) and corrector (rc = t lam + dt_aff dlam_aff - sigma mu,
 /// sigma = (mu_aff/mu)^3) differ only in right-hand sides and reuse it.
-/// Passes per iteration: residuals() (residuals, mu, W and the backend's wx, wu, wg),
-/// factorize, newton_direction() twice (right-hand side, backend solve, recovery with the
-/// step-to-boundary ratio; the corrector reads the affine direction in place), mu_after(),
-/// update(). Every elementwise loop runs over the rows with a finite side only
+/// Passes per iteration: factorize; two backend solves, each with the right-hand side of
+/// a stage built just before the backward sweep reads it (newton_rhs) and the recovery with
+/// the step-to-boundary ratio run as soon as the forward sweep has the stage's step
+/// (recover; the corrector reads the affine direction in place, the predictor sums the
+/// affine mu as a quadratic in the step); one pass of update and residuals (the residuals
+/// also give W and the backend's wx, wu, wg of the next factorisation). Every elementwise
+/// loop runs over the rows with a finite side only
 /// (`Work::rows`, listed by setup()); the other rows keep placeholders no pass reads.
 ///
 /// Termination on scaled residuals (all infinity norms):
@@ -70,6 +73,8 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <type_traits>
+#include <utility>
 
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/linalg.hpp"
@@ -159,12 +164,12 @@ struct OcpIpmWork {
   static constexpr int NC = ocp_rows(NX, NU, NG);
   Vec<Scalar, NX> wx, hx, rx, rb, dx, dpi, cx;
   Vec<Scalar, NU> wu, hu, ru, du, cu;
-  Vec<Scalar, NG> wg, hg, vg;
+  Vec<Scalar, NG> wg, hg, vg;                       // hg, vg: general-row scratch
   Vec<Scalar, NC> ml, mu, msl, msu, lb, ub;           // masks (0/1) and sanitised bounds
   Vec<Scalar, NC> v, rql, rqu, rsl, rsu;              // row values and residuals
   Vec<Scalar, NC> rcsl, rcsu;                         // soft complementarity right-hand sides
   Vec<Scalar, NC> wl, wuu, wsl, wsu, gl, gu, rhol, rhou;  // elimination quantities
-  Vec<Scalar, NC> dv, dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
+  Vec<Scalar, NC> dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
   Eigen::Matrix<Index, NC, 1> rows;  // the first nrows entries: rows with a finite side
   Index nrows = 0;
   Scalar gmax = 1;                   // max(1, |C|, |D|) (rounding floor of stationarity)
@@ -175,11 +180,36 @@ struct OcpIpmWork {
         wg(Vec<Scalar, NG>::Zero(ng)), hg(wg), vg(wg),
         ml(Vec<Scalar, NC>::Zero(nx + nu + ng)), mu(ml), msl(ml), msu(ml), lb(ml), ub(ml), v(ml),
         rql(ml), rqu(ml), rsl(ml), rsu(ml), rcsl(ml), rcsu(ml), wl(ml), wuu(ml),
-        wsl(ml), wsu(ml), gl(ml), gu(ml), rhol(ml), rhou(ml), dv(ml), dlam_l(ml), dlam_u(ml),
+        wsl(ml), wsu(ml), gl(ml), gu(ml), rhol(ml), rhou(ml), dlam_l(ml), dlam_u(ml),
         dt_l(ml), dt_u(ml), ds_l(ml), ds_u(ml), dls_l(ml), dls_u(ml),
         rows(Eigen::Matrix<Index, NC, 1>::Zero(nx + nu + ng)) {}
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
+
+/// Backends with `solve(qp, work, x0_fixed, before, after)` call `before(k)` (k = N..0)
+/// just before reading stage k's right-hand side and `after(k)` (k = 0..N) once dx_k, du_k
+/// are final; for a backend with the plain `solve(qp, work, x0_fixed)` the calls are made
+/// around it. Either way dx_0 = 0 exactly when x0 is fixed.
+template <class B, class Qp, class W, class Before, class After, class = void>
+struct has_staged_solve : std::false_type {};
+template <class B, class Qp, class W, class Before, class After>
+struct has_staged_solve<B, Qp, W, Before, After,
+                        std::void_t<decltype(std::declval<B&>().solve(std::declval<const Qp&>(), std::declval<W&>(),
+                                                                      true, std::declval<Before&>(),
+                                                                      std::declval<After&>()))>> : std::true_type {};
+
+template <class B, class Qp, class W, class Before, class After>
+void staged_solve(B& backend, const Qp& qp, W& work, bool x0_fixed, Before&& before, After&& after) {
+  if constexpr (has_staged_solve<B, Qp, W, Before, After>::value) {
+    backend.solve(qp, work, x0_fixed, before, after);
+  } else {
+    const Index n = qp.horizon();
+    for (Index k = n; k >= 0; --k) before(k);
+    backend.solve(qp, work, x0_fixed);
+    if (x0_fixed) work[0].dx.setZero();
+    for (Index k = 0; k <= n; ++k) after(k);
+  }
+}
 
 }  // namespace detail
 
@@ -246,8 +276,8 @@ class OcpQpIpm {
     setup(qp);
     initialise(qp);
     int small_steps = 0;
+    Scalar mu = residuals(qp);
     for (int iter = 0;; ++iter) {
-      const Scalar mu = residuals(qp);
       if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
           !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
         info_.status = Status::NumericalFailure;
@@ -280,7 +310,9 @@ class OcpQpIpm {
       const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
       Scalar alpha = Scalar(1);
       if (m_ > 0) {
-        const Scalar mu_aff = mu_after(alpha_aff);
+        // mu at the affine trial point: (t + a dt)'(lam + a dlam) / m = (comp + a c1 + a^2 c2) / m
+        // with c1 = t'dlam + lam'dt, c2 = dt'dlam summed by the predictor's recovery.
+        const Scalar mu_aff = (mu * Scalar(m_) + alpha_aff * (aff_c1_ + alpha_aff * aff_c2_)) / Scalar(m_);
         const Scalar ratio = std::max(Scalar(0), mu_aff / mu);
         const Scalar sigma = ratio * ratio * ratio;
         info_.sigma = sigma;
@@ -291,10 +323,9 @@ class OcpQpIpm {
         alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
       }
       info_.step_primal = info_.step_dual = alpha;
-      update(alpha);
+      mu = update_and_residuals(qp, alpha);
       if (alpha < settings_.min_step) {
         if (++small_steps >= settings_.max_small_steps) {
-          residuals(qp);
           info_.status = Status::MinStepReached;
           return info_;
         }
@@ -502,11 +533,50 @@ class OcpQpIpm {
     }
   }
 
+  /// Running maxima and sums of one residual pass.
+  struct ResidualSums {
+    Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
+  };
+
   /// All residuals, their norms in info_, the barrier Hessian handed to the backend
   /// (W, Ws, wx, wu, wg: they depend on the iterate only) and mu (returned).
   Scalar residuals(const Qp& qp) {
-    Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
+    ResidualSums r;
+    for (Index k = 0; k <= n_; ++k) stage_residuals(qp, k, r);
+    return finish_residuals(r);
+  }
+
+  /// update(a) followed by residuals() in one pass: stage k's residuals need x_{k+1} and
+  /// pi_{k-1} of the new iterate, so stage k + 1 is updated before stage k is evaluated.
+  Scalar update_and_residuals(const Qp& qp, Scalar a) {
+    ResidualSums r;
+    update_stage(0, a);
     for (Index k = 0; k <= n_; ++k) {
+      if (k < n_) update_stage(k + 1, a);
+      stage_residuals(qp, k, r);
+    }
+    return finish_residuals(r);
+  }
+
+  Scalar finish_residuals(const ResidualSums& r) {
+    info_.res_stationarity = r.rs;
+    // A non-finite term leaves no floor (the residual test then decides alone).
+    stat_floor_ = std::isfinite(r.terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * r.terms : Scalar(0);
+    info_.res_equality = r.re;
+    info_.res_inequality = r.ri;
+    const Scalar mu = m_ > 0 ? r.comp / Scalar(m_) : Scalar(0);
+    info_.res_complementarity = mu;
+    return mu;
+  }
+
+  /// Residuals of stage k (reads x_{k+1} and pi_{k-1}), accumulated into `acc`.
+  void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
+    Scalar& rs = acc.rs;
+    Scalar& re = acc.re;
+    Scalar& ri = acc.ri;
+    Scalar& comp = acc.comp;
+    Scalar& terms = acc.terms;
+    {
       const auto& s = qp[k];
       const Iterate& z = it_[idx(k)];
       Work& w = work_[idx(k)];
@@ -515,7 +585,12 @@ class OcpQpIpm {
       // Inequality residuals, complementarity and barrier Hessian of the listed rows only
       // (rows without a finite side hold placeholders that no pass reads).
       Scalar lam_max = 0;
-      w.dv.setZero();  // scratch: Weff_l + Weff_u
+      // Weff_l + Weff_u goes straight into wx, wu, wg (row_entry): a copy from a row-sized
+      // scratch would read whole vectors just written entry by entry, a store-forwarding
+      // stall per stage on the processor.
+      w.wx.setZero();
+      w.wu.setZero();
+      w.wg.setZero();
       for (Index j = 0; j < w.nrows; ++j) {
         const Index i = w.rows(j);
         Scalar el = 0, eu = 0;
@@ -547,27 +622,27 @@ class OcpQpIpm {
             eu -= eu * eu / w.wsu(i);
           }
         }
-        w.dv(i) = el + eu;
+        row_entry(i, w.wx, w.wu, w.wg) = el + eu;
       }
-      w.wx = w.dv.head(nx_);
-      w.wu = w.dv.segment(nx_, nu_);
-      w.wg = w.dv.tail(ng_);
       // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
       // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
       // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
       acc_abs(terms, w.gmax * lam_max);
       // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu are scratch
       // here (Q x + S'u, R u + S x) and get the Newton right-hand side in newton_direction().
-      w.dv = z.lam_l - z.lam_u;  // scratch: net row multiplier (0 on unlisted rows)
-      w.cx = -w.dv.head(nx_);
-      if constexpr (NG != 0) w.cx.noalias() -= s.C.transpose() * w.dv.tail(ng_);
+      // Net row multiplier lam_u - lam_l (0 on unlisted rows), read from the iterate.
+      w.cx = z.lam_u.head(nx_) - z.lam_l.head(nx_);
+      if constexpr (NG != 0) {
+        w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);  // scratch
+        w.cx.noalias() += s.C.transpose() * w.vg;
+      }
       if (k > 0) w.cx -= it_[idx(k - 1)].pi;
       mul(w.hx, s.Q, z.x);
       if (!term) {
         mul_add(w.cx, s.A.transpose(), z.pi);
         mul_add(w.hx, s.S.transpose(), z.u);
-        w.cu = -w.dv.segment(nx_, nu_);
-        if constexpr (NG != 0) w.cu.noalias() -= s.D.transpose() * w.dv.tail(ng_);
+        w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
+        if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
         mul_add(w.cu, s.B.transpose(), z.pi);
         mul(w.hu, s.R, z.u);
         mul_add(w.hu, s.S, z.x);
@@ -592,14 +667,6 @@ class OcpQpIpm {
         if (k > 0) terms = std::max(terms, inf_norm(it_[idx(k - 1)].pi));
       }
     }
-    info_.res_stationarity = rs;
-    // A non-finite term leaves no floor (the residual test then decides alone).
-    stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
-    info_.res_equality = re;
-    info_.res_inequality = ri;
-    const Scalar mu = m_ > 0 ? comp / Scalar(m_) : Scalar(0);
-    info_.res_complementarity = mu;
-    return mu;
   }
 
   bool converged() const {
@@ -644,157 +711,162 @@ class OcpQpIpm {
   /// Newton direction for the complementarity targets rc (predictor: rc = t lam;
   /// corrector: rc = t lam + dt_aff dlam_aff - smu, with the affine direction still in the
   /// d* vectors): right-hand side, backend solve, recovery of the inequality directions.
+  /// The backend calls newton_rhs(k) just before its backward sweep reads stage k and
+  /// recover(k) as soon as its forward sweep has dx_k, du_k: the elementwise work of a
+  /// stage overlaps with the dependent chain of the recursion instead of running in
+  /// passes of its own. The predictor also sums c1, c2 of the affine mu (solve()).
   /// \return the largest alpha in (0, 1] keeping t, lam, s, ls >= 0 along the direction
   Scalar newton_direction(const Qp& qp, bool corrector, Scalar smu) {
-    for (Index k = 0; k <= n_; ++k) {
-      const auto& s = qp[k];
-      const Iterate& z = it_[idx(k)];
-      Work& w = work_[idx(k)];
-      // g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws.
-      w.dv.setZero();  // scratch: geff_l - geff_u
-      for (Index j = 0; j < w.nrows; ++j) {
-        const Index i = w.rows(j);
-        Scalar d = 0;
-        if (w.ml(i) > 0) {
-          Scalar rc = z.t_l(i) * z.lam_l(i);
-          if (corrector) rc += w.dt_l(i) * w.dlam_l(i) - smu;
-          w.gl(i) = (rc + z.lam_l(i) * w.rql(i)) / z.t_l(i);
-          d = w.gl(i);
-          if (w.msl(i) > 0) {
-            Scalar rcs = z.s_l(i) * z.ls_l(i);
-            if (corrector) rcs += w.ds_l(i) * w.dls_l(i) - smu;
-            w.rcsl(i) = rcs;
-            w.rhol(i) = w.rsl(i) + w.gl(i) + rcs / z.s_l(i);
-            d -= w.wl(i) * w.rhol(i) / w.wsl(i);
-          }
-        }
-        if (w.mu(i) > 0) {
-          Scalar rc = z.t_u(i) * z.lam_u(i);
-          if (corrector) rc += w.dt_u(i) * w.dlam_u(i) - smu;
-          w.gu(i) = (rc + z.lam_u(i) * w.rqu(i)) / z.t_u(i);
-          d -= w.gu(i);
-          if (w.msu(i) > 0) {
-            Scalar rcs = z.s_u(i) * z.ls_u(i);
-            if (corrector) rcs += w.ds_u(i) * w.dls_u(i) - smu;
-            w.rcsu(i) = rcs;
-            w.rhou(i) = w.rsu(i) + w.gu(i) + rcs / z.s_u(i);
-            d += w.wuu(i) * w.rhou(i) / w.wsu(i);
-          }
-        }
-        w.dv(i) = d;
-      }
-      w.hx = w.rx + w.dv.head(nx_);
-      if constexpr (NG != 0) w.hx.noalias() += s.C.transpose() * w.dv.tail(ng_);
-      if (k < n_) {
-        w.hu = w.ru + w.dv.segment(nx_, nu_);
-        if constexpr (NG != 0) w.hu.noalias() += s.D.transpose() * w.dv.tail(ng_);
-      } else {
-        w.hu.setZero();
-      }
-    }
-    backend_.solve(qp, work_, qp.x0_fixed);
-    if (qp.x0_fixed) work_[0].dx.setZero();
     Scalar a = 1;
-    for (Index k = 0; k <= n_; ++k) {
-      const auto& s = qp[k];
-      const Iterate& z = it_[idx(k)];
-      Work& w = work_[idx(k)];
-      w.dv.head(nx_) = w.dx;
-      if (k < n_) {
-        w.dv.segment(nx_, nu_) = w.du;
-        if constexpr (NG != 0) w.dv.tail(ng_).noalias() = s.C * w.dx;
-        if constexpr (NG != 0) w.dv.tail(ng_).noalias() += s.D * w.du;
-      } else {
-        w.dv.segment(nx_, nu_).setZero();
-        if constexpr (NG != 0) w.dv.tail(ng_).noalias() = s.C * w.dx;
+    aff_c1_ = aff_c2_ = 0;
+    detail::staged_solve(
+        backend_, qp, work_, qp.x0_fixed, [&](Index k) { newton_rhs(qp, k, corrector, smu); },
+        [&](Index k) { recover(qp, k, !corrector, a); });
+    return a;
+  }
+
+  /// g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws; hx, hu of stage k.
+  void newton_rhs(const Qp& qp, Index k, bool corrector, Scalar smu) {
+    const auto& s = qp[k];
+    const Iterate& z = it_[idx(k)];
+    Work& w = work_[idx(k)];
+    // geff_l - geff_u added entry by entry to hx = rx, hu = ru and the general-row
+    // scratch hg (row_entry), then hg mapped through C', D'.
+    w.hx = w.rx;
+    if (k < n_) w.hu = w.ru; else w.hu.setZero();
+    w.hg.setZero();
+    for (Index j = 0; j < w.nrows; ++j) {
+      const Index i = w.rows(j);
+      Scalar d = 0;
+      if (w.ml(i) > 0) {
+        Scalar rc = z.t_l(i) * z.lam_l(i);
+        if (corrector) rc += w.dt_l(i) * w.dlam_l(i) - smu;
+        w.gl(i) = (rc + z.lam_l(i) * w.rql(i)) / z.t_l(i);
+        d = w.gl(i);
+        if (w.msl(i) > 0) {
+          Scalar rcs = z.s_l(i) * z.ls_l(i);
+          if (corrector) rcs += w.ds_l(i) * w.dls_l(i) - smu;
+          w.rcsl(i) = rcs;
+          w.rhol(i) = w.rsl(i) + w.gl(i) + rcs / z.s_l(i);
+          d -= w.wl(i) * w.rhol(i) / w.wsl(i);
+        }
       }
-      for (Index j = 0; j < w.nrows; ++j) {
-        const Index i = w.rows(j);
-        const Scalar dv = w.dv(i);
-        if (w.ml(i) > 0) {
-          Scalar ds = 0;
-          if (w.msl(i) > 0) {
-            ds = -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i);
-            w.dls_l(i) = -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i);
-            ratio(z.s_l(i), ds, a);
-            ratio(z.ls_l(i), w.dls_l(i), a);
-          }
-          w.ds_l(i) = ds;
-          w.dlam_l(i) = -w.wl(i) * (dv + ds) - w.gl(i);
-          w.dt_l(i) = dv + ds + w.rql(i);
-          ratio(z.t_l(i), w.dt_l(i), a);
-          ratio(z.lam_l(i), w.dlam_l(i), a);
+      if (w.mu(i) > 0) {
+        Scalar rc = z.t_u(i) * z.lam_u(i);
+        if (corrector) rc += w.dt_u(i) * w.dlam_u(i) - smu;
+        w.gu(i) = (rc + z.lam_u(i) * w.rqu(i)) / z.t_u(i);
+        d -= w.gu(i);
+        if (w.msu(i) > 0) {
+          Scalar rcs = z.s_u(i) * z.ls_u(i);
+          if (corrector) rcs += w.ds_u(i) * w.dls_u(i) - smu;
+          w.rcsu(i) = rcs;
+          w.rhou(i) = w.rsu(i) + w.gu(i) + rcs / z.s_u(i);
+          d += w.wuu(i) * w.rhou(i) / w.wsu(i);
         }
-        if (w.mu(i) > 0) {
-          Scalar ds = 0;
-          if (w.msu(i) > 0) {
-            ds = -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i);
-            w.dls_u(i) = -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i);
-            ratio(z.s_u(i), ds, a);
-            ratio(z.ls_u(i), w.dls_u(i), a);
-          }
-          w.ds_u(i) = ds;
-          w.dlam_u(i) = -w.wuu(i) * (-dv + ds) - w.gu(i);
-          w.dt_u(i) = -dv + ds + w.rqu(i);
-          ratio(z.t_u(i), w.dt_u(i), a);
-          ratio(z.lam_u(i), w.dlam_u(i), a);
+      }
+      row_entry(i, w.hx, w.hu, w.hg) += d;
+    }
+    if constexpr (NG != 0) {
+      w.hx.noalias() += s.C.transpose() * w.hg;
+      if (k < n_) w.hu.noalias() += s.D.transpose() * w.hg;
+    }
+  }
+
+  /// Entry i of the row space [x; u; g] in the three per-part vectors.
+  template <class VX, class VU, class VG>
+  Scalar& row_entry(Index i, VX& x, VU& u, VG& g) const {
+    if (i < nx_) return x(i);
+    if (i < nx_ + nu_) return u(i - nx_);
+    return g(i - nx_ - nu_);
+  }
+
+  /// Inequality directions of stage k from dx_k, du_k; step-to-boundary ratio into `a`;
+  /// with `affine`, the sums c1 += t dlam + lam dt, c2 += dt dlam of the affine mu.
+  void recover(const Qp& qp, Index k, bool affine, Scalar& a) {
+    const auto& s = qp[k];
+    const Iterate& z = it_[idx(k)];
+    Work& w = work_[idx(k)];
+    // Row step dv = [dx; du; C dx + D du] (general part in the scratch vg).
+    if constexpr (NG != 0) {
+      w.vg.noalias() = s.C * w.dx;
+      if (k < n_) w.vg.noalias() += s.D * w.du;
+    }
+    Scalar c1 = 0, c2 = 0;
+    for (Index j = 0; j < w.nrows; ++j) {
+      const Index i = w.rows(j);
+      const Scalar dv = row_entry(i, w.dx, w.du, w.vg);
+      if (w.ml(i) > 0) {
+        Scalar ds = 0;
+        if (w.msl(i) > 0) {
+          ds = -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i);
+          w.dls_l(i) = -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i);
+          ratio(z.s_l(i), ds, a);
+          ratio(z.ls_l(i), w.dls_l(i), a);
+          c1 += z.s_l(i) * w.dls_l(i) + z.ls_l(i) * ds;
+          c2 += ds * w.dls_l(i);
         }
+        w.ds_l(i) = ds;
+        w.dlam_l(i) = -w.wl(i) * (dv + ds) - w.gl(i);
+        w.dt_l(i) = dv + ds + w.rql(i);
+        ratio(z.t_l(i), w.dt_l(i), a);
+        ratio(z.lam_l(i), w.dlam_l(i), a);
+        c1 += z.t_l(i) * w.dlam_l(i) + z.lam_l(i) * w.dt_l(i);
+        c2 += w.dt_l(i) * w.dlam_l(i);
+      }
+      if (w.mu(i) > 0) {
+        Scalar ds = 0;
+        if (w.msu(i) > 0) {
+          ds = -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i);
+          w.dls_u(i) = -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i);
+          ratio(z.s_u(i), ds, a);
+          ratio(z.ls_u(i), w.dls_u(i), a);
+          c1 += z.s_u(i) * w.dls_u(i) + z.ls_u(i) * ds;
+          c2 += ds * w.dls_u(i);
+        }
+        w.ds_u(i) = ds;
+        w.dlam_u(i) = -w.wuu(i) * (-dv + ds) - w.gu(i);
+        w.dt_u(i) = -dv + ds + w.rqu(i);
+        ratio(z.t_u(i), w.dt_u(i), a);
+        ratio(z.lam_u(i), w.dlam_u(i), a);
+        c1 += z.t_u(i) * w.dlam_u(i) + z.lam_u(i) * w.dt_u(i);
+        c2 += w.dt_u(i) * w.dlam_u(i);
       }
     }
-    return a;
+    if (affine) {
+      aff_c1_ += c1;
+      aff_c2_ += c2;
+    }
   }
 
   static void ratio(Scalar v, Scalar dv, Scalar& a) {
     if (dv < 0) a = std::min(a, -v / dv);
   }
 
-  /// mu at the trial point (t + a dt)'(lam + a dlam) / m.
-  Scalar mu_after(Scalar a) const {
-    Scalar c = 0;
-    for (Index k = 0; k <= n_; ++k) {
-      const Iterate& z = it_[idx(k)];
-      const Work& w = work_[idx(k)];
-      for (Index j = 0; j < w.nrows; ++j) {
-        const Index i = w.rows(j);
-        if (w.ml(i) > 0) {
-          c += (z.t_l(i) + a * w.dt_l(i)) * (z.lam_l(i) + a * w.dlam_l(i));
-          if (w.msl(i) > 0) c += (z.s_l(i) + a * w.ds_l(i)) * (z.ls_l(i) + a * w.dls_l(i));
-        }
-        if (w.mu(i) > 0) {
-          c += (z.t_u(i) + a * w.dt_u(i)) * (z.lam_u(i) + a * w.dlam_u(i));
-          if (w.msu(i) > 0) c += (z.s_u(i) + a * w.ds_u(i)) * (z.ls_u(i) + a * w.dls_u(i));
-        }
-      }
+  /// z <- z + a dz on stage k.
+  void update_stage(Index k, Scalar a) {
+    Iterate& z = it_[idx(k)];
+    const Work& w = work_[idx(k)];
+    z.x += a * w.dx;
+    if (k < n_) {
+      z.u += a * w.du;
+      z.pi += a * w.dpi;
     }
-    return c / Scalar(m_);
-  }
-
-  void update(Scalar a) {
-    for (Index k = 0; k <= n_; ++k) {
-      Iterate& z = it_[idx(k)];
-      const Work& w = work_[idx(k)];
-      z.x += a * w.dx;
-      if (k < n_) {
-        z.u += a * w.du;
-        z.pi += a * w.dpi;
-      }
-      for (Index j = 0; j < w.nrows; ++j) {
-        const Index i = w.rows(j);
-        if (w.ml(i) > 0) {
-          z.t_l(i) += a * w.dt_l(i);
-          z.lam_l(i) += a * w.dlam_l(i);
-          if (w.msl(i) > 0) {
-            z.s_l(i) += a * w.ds_l(i);
-            z.ls_l(i) += a * w.dls_l(i);
-          }
+    for (Index j = 0; j < w.nrows; ++j) {
+      const Index i = w.rows(j);
+      if (w.ml(i) > 0) {
+        z.t_l(i) += a * w.dt_l(i);
+        z.lam_l(i) += a * w.dlam_l(i);
+        if (w.msl(i) > 0) {
+          z.s_l(i) += a * w.ds_l(i);
+          z.ls_l(i) += a * w.dls_l(i);
         }
-        if (w.mu(i) > 0) {
-          z.t_u(i) += a * w.dt_u(i);
-          z.lam_u(i) += a * w.dlam_u(i);
-          if (w.msu(i) > 0) {
-            z.s_u(i) += a * w.ds_u(i);
-            z.ls_u(i) += a * w.dls_u(i);
-          }
+      }
+      if (w.mu(i) > 0) {
+        z.t_u(i) += a * w.dt_u(i);
+        z.lam_u(i) += a * w.dlam_u(i);
+        if (w.msu(i) > 0) {
+          z.s_u(i) += a * w.ds_u(i);
+          z.ls_u(i) += a * w.dls_u(i);
         }
       }
     }
@@ -850,6 +922,7 @@ class OcpQpIpm {
   Index m_ = 0;
   Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
   Scalar stat_floor_ = 0;  // 8 eps T of the last residuals() (file comment)
+  Scalar aff_c1_ = 0, aff_c2_ = 0;  // affine-mu sums of the last predictor (newton_direction)
   bool has_solution_ = false;
   /// \endcond
 };

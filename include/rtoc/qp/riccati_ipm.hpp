@@ -140,9 +140,20 @@ class RiccatiBackend {
   /// \brief Backward vector recursion and forward substitution (reads hx, hu, rb; writes
   /// dx, du, dpi of `work`). Requires a successful factorize().
   void solve(const Qp& qp, StageArray<Work, N>& work, bool x0_fixed) {
+    solve(qp, work, x0_fixed, [](Index) {}, [](Index) {});
+  }
+
+  /// \brief solve() with hooks: `before(k)` (k = N..0) runs just before the backward
+  /// sweep reads hx_k, hu_k (it may write them), `after(k)` (k = 0..N) as soon as dx_k and
+  /// du_k are final. Work done in the hooks is independent of the recursion's chain of
+  /// dependent products, so the processor overlaps the two.
+  template <class Before, class After>
+  void solve(const Qp& qp, StageArray<Work, N>& work, bool x0_fixed, Before&& before, After&& after) {
     assert(valid_ && "RiccatiBackend::solve without a valid factorisation");
+    before(n_);
     f_[size_t(n_)].p = work[size_t(n_)].hx;
     for (Index k = n_ - 1; k >= 0; --k) {
+      before(k);
       const auto& s = qp[k];
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
@@ -178,7 +189,9 @@ class RiccatiBackend {
       mul_add(w1.dx, s.B, w.du);
       w.dpi = f1.p;
       mul_add(w.dpi, f1.P, w1.dx);
+      after(k);
     }
+    after(n_);
   }
 
   /// \brief Feedback gain K_k (nu x nx, k = 0..N-1) of the last factorisation: the Newton
