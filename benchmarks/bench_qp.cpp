@@ -167,6 +167,34 @@ void BM_QuadrotorBoxed_Dense(benchmark::State& st) {
   static rtoc::OcpQpDenseIpm<double, 12, 4, 0, 20> solver;
   run_solver(st, solver, qp, riccati_flops(12, 4, 20));
 }
+/// resolve() of the unconstrained QPs with x0 alternating between two values: the kept
+/// factorisation, one backend solve per call.
+template <class Solver, class Problem>
+void run_resolve(benchmark::State& st, Solver& solver, Problem qp, double flops) {
+  solver.solve(qp);
+  const auto x0 = qp.x0;
+  int flip = 0, factorizations = 0;
+  bool ok = true;
+  for (auto _ : st) {
+    qp.x0 = (++flip & 1) ? x0 : (0.5 * x0).eval();
+    const auto& info = solver.resolve(qp);
+    benchmark::DoNotOptimize(&info);
+    ok = ok && info.status == rtoc::Status::Success;
+    factorizations += info.factorizations;
+  }
+  if (!ok) st.SkipWithError("resolve did not succeed");
+  st.counters["factorizations"] = factorizations;
+  st.counters["riccati_flops"] = flops;
+}
+void BM_CartPoleUnconstrained_Resolve(benchmark::State& st) {
+  static rtoc::RiccatiIpm<double, 4, 1, 0, 50> solver;
+  run_resolve(st, solver, cartpole_qp(false), riccati_flops(4, 1, 50));
+}
+void BM_QuadrotorUnconstrained_Resolve(benchmark::State& st) {
+  static rtoc::RiccatiIpm<double, 12, 4, 0, 20> solver;
+  run_resolve(st, solver, quadrotor_qp(false), riccati_flops(12, 4, 20));
+}
+
 /// Dynamic sizes, same cart-pole problem (cost of the run-time-size path).
 void BM_CartPoleBoxed_RiccatiDynamic(benchmark::State& st) {
   constexpr int D = rtoc::Dynamic;
@@ -261,10 +289,12 @@ BENCHMARK(BM_CartPoleBoxed_Riccati);
 BENCHMARK(BM_CartPoleBoxed_RiccatiDynamic);
 BENCHMARK(BM_CartPoleBoxed_Dense);
 BENCHMARK(BM_CartPoleUnconstrained_Riccati);
+BENCHMARK(BM_CartPoleUnconstrained_Resolve);
 BENCHMARK(BM_CartPole_RiccatiPass);
 BENCHMARK(BM_QuadrotorBoxed_Riccati);
 BENCHMARK(BM_QuadrotorBoxed_Dense);
 BENCHMARK(BM_QuadrotorUnconstrained_Riccati);
+BENCHMARK(BM_QuadrotorUnconstrained_Resolve);
 BENCHMARK(BM_Quadrotor_RiccatiPass);
 BENCHMARK(BM_Scaling)->ArgsProduct({{4, 8, 12, 16, 24, 32}, {0, 1}})->ArgNames({"nx", "boxed"});
 BENCHMARK_TEMPLATE(BM_ScalingFixed, 4)->ArgName("boxed")->Arg(0)->Arg(1);

@@ -6,7 +6,8 @@
 // data (dynamics, cost in one of four forms, bounds of six kinds including equalities and
 // crossed ones, soft penalties), x0 fixed or free, then up to two further solves on the
 // same solver after a data change (new x0, gradient, bound; optional shift()) and a new
-// warm-start level.
+// warm-start level, by solve() or resolve() (the matrices are unchanged, as resolve()
+// requires: with no inequality it reuses the kept factorisation).
 //
 // Invariants after every solve:
 //   - the status is one of those solve() documents; iterations <= max_iterations;
@@ -166,10 +167,10 @@ void decode_settings(FuzzInput& in, rtoc::OcpQpIpmSettings<double>& st) {
   if (in.flag(3)) st.fraction_to_boundary = in.number(0, 1.5);
 }
 
-void check_solve(Solver& solver, const Qp& qp) {
+void check_solve(Solver& solver, const Qp& qp, bool resolve = false) {
   const rtoc_fuzz::OcpSolutionCopy before = rtoc_fuzz::OcpSolutionCopy::of(solver);
   if (rtoc_fuzz::dump_enabled()) rtoc_fuzz::dump_ocp_qp(qp);
-  const auto& info = solver.solve(qp);
+  const auto& info = resolve ? solver.resolve(qp) : solver.solve(qp);
   const Status s = info.status;
   if (rtoc_fuzz::dump_enabled())
     std::fprintf(stderr, "-> %s, %d iterations, objective %.17g\n", rtoc_fuzz::name(s), info.iterations,
@@ -221,7 +222,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     if (what & 8) solver.shift();
     solver.settings().warm_start = rtoc::OcpQpWarmStart(in.integer(0, 2));
-    check_solve(solver, qp);
+    check_solve(solver, qp, (what & 16) != 0);
   }
   return 0;
 }

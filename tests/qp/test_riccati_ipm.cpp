@@ -151,6 +151,91 @@ TEST(RiccatiIpmEquality, GainsPredictTheResponseToAnInitialStatePerturbation) {
   EXPECT_LE((solver.u(3) - u3 - K3 * (solver.x(3) - x3)).lpNorm<Eigen::Infinity>(), 1e-10);
 }
 
+TEST(RiccatiIpmEquality, ResolveWithTheKeptFactorisationMatchesDenseKktForNewData) {
+  // resolve() skips the factorisation: for new x0, q, r, b with the same matrices its
+  // solution must be the direct KKT solve of the new problem (independent reference), with
+  // no factorisation counted.
+  std::mt19937 gen(3);
+  for (int trial = 0; trial < 6; ++trial) {
+    const Index nx = 2 + trial, nu = 1 + trial % 3, n = 5 + 4 * trial;
+    DynQp qp(n, nx, nu, 0);
+    fill_random(qp, gen);
+    qp.x0_fixed = (trial % 3 != 2);  // x0 free in two trials: P_0's factor is kept too
+    DynIpm solver({}, n, nx, nu, 0);
+    ASSERT_EQ(solver.solve(qp).status, Status::Success);
+    EXPECT_EQ(solver.info().factorizations, 1);
+    std::normal_distribution<double> nd(0.0, 1.0);
+    for (int round = 0; round < 3; ++round) {
+      for (Index i = 0; i < nx; ++i) qp.x0(i) = nd(gen);
+      for (Index k = 0; k <= n; ++k) {
+        for (Index i = 0; i < nx; ++i) qp[k].q(i) = nd(gen);
+        if (k == n) continue;
+        for (Index i = 0; i < nu; ++i) qp[k].r(i) = nd(gen);
+        for (Index i = 0; i < nx; ++i) qp[k].b(i) = 0.1 * nd(gen);
+      }
+      const auto& info = solver.resolve(qp);
+      ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+      EXPECT_EQ(info.iterations, 1);
+      EXPECT_EQ(info.factorizations, 0);
+      const DenseReference ref = dense_equality_solve(qp);
+      // 1e-10 as in MatchesDenseKktAtRandomSizes: two backward-stable direct solves.
+      EXPECT_LE(max_diff_primal(solver, ref), 1e-10) << "trial " << trial << " round " << round;
+      EXPECT_LE(max_diff_dual(solver, ref), 1e-10) << "trial " << trial << " round " << round;
+    }
+  }
+}
+
+TEST(RiccatiIpmEquality, ResolveFactorisesWhenTheKeptFactorisationDoesNotApply) {
+  // With inequalities (barrier terms change the matrix every iteration), after a change of
+  // reg_primal or of the x0 mode, or before any solve, resolve() is solve(): the same
+  // iterations and factorisations as a fresh solver's solve() (bit-identical solution).
+  std::mt19937 gen(4);
+  DynQp qp(12, 3, 2, 0);
+  fill_random(qp, gen);
+  DynIpm a({}, 12, 3, 2, 0), b({}, 12, 3, 2, 0);
+  // Before any solve.
+  ASSERT_EQ(a.resolve(qp).status, Status::Success);
+  EXPECT_EQ(a.info().factorizations, 1);
+  // Another x0 mode than the kept factorisation's.
+  qp.x0_fixed = false;
+  ASSERT_EQ(a.resolve(qp).status, Status::Success);
+  EXPECT_EQ(a.info().factorizations, 1);
+  ASSERT_EQ(b.solve(qp).status, Status::Success);
+  EXPECT_EQ(max_diff_solvers(a, b, true), 0.0);
+  // Another regularisation.
+  a.settings().reg_primal = 1e-3;
+  b.settings().reg_primal = 1e-3;
+  ASSERT_EQ(a.resolve(qp).status, Status::Success);
+  EXPECT_EQ(a.info().factorizations, 1);
+  ASSERT_EQ(b.solve(qp).status, Status::Success);
+  EXPECT_EQ(max_diff_solvers(a, b, true), 0.0);
+  // Inequalities: a full interior-point run, one factorisation per iteration.
+  add_feasible_bounds(qp, gen);
+  const auto& ia = a.resolve(qp);
+  ASSERT_EQ(ia.status, Status::Success);
+  EXPECT_GT(ia.iterations, 2);
+  EXPECT_EQ(ia.factorizations, ia.iterations);
+  const auto& ib = b.solve(qp);
+  EXPECT_EQ(ia.iterations, ib.iterations);
+  EXPECT_EQ(max_diff_solvers(a, b, true), 0.0);
+  // And after that run no barrier-free factorisation is kept: the next equality-only
+  // resolve() factorises again.
+  DynQp eq(12, 3, 2, 0);
+  std::mt19937 gen2(4);
+  fill_random(eq, gen2);
+  eq.x0_fixed = false;
+  ASSERT_EQ(a.resolve(eq).status, Status::Success);
+  EXPECT_EQ(a.info().factorizations, 1);
+  // Rejected input keeps the kept factorisation and the solution.
+  const VecX u0 = a.u(0);
+  eq[2].q(1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(a.resolve(eq).status, Status::InvalidInput);
+  EXPECT_EQ(a.u(0), u0);
+  eq[2].q(1) = 0.5;
+  ASSERT_EQ(a.resolve(eq).status, Status::Success);
+  EXPECT_EQ(a.info().factorizations, 0);
+}
+
 // ---------------------------------------------------------------------------------------
 // Manufactured KKT points.
 
@@ -615,6 +700,8 @@ TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {
     const Status b = ds.solve(dq).status;
     fs.shift();
     ds.shift();
+    EXPECT_EQ(fs.resolve(fq).status, Status::Success);
+    EXPECT_EQ(ds.resolve(dq).status, Status::Success);
     EXPECT_EQ(scope.allocations(), 0u);
     EXPECT_EQ(a, Status::Success);
     EXPECT_EQ(b, Status::Success);

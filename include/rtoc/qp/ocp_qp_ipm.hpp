@@ -126,7 +126,8 @@ struct OcpQpIpmSettings {
 template <typename Scalar>
 struct OcpQpIpmInfo {
   Status status = Status::InvalidInput;  ///< outcome (see docs/qp.md for what to do about each)
-  int iterations = 0;                    ///< Newton iterations (factorisations) performed
+  int iterations = 0;                    ///< Newton iterations performed
+  int factorizations = 0;                ///< backend factorisations (= iterations unless reused, see resolve())
   Scalar res_stationarity = 0;           ///< |rx, ru, rs|_inf at the last iterate
   Scalar res_equality = 0;               ///< |rb|_inf
   Scalar res_inequality = 0;             ///< |rq|_inf
@@ -265,77 +266,20 @@ class OcpQpIpm {
   ///         on the dynamics' null space), Infeasible, InvalidInput (bad settings or
   ///         `qp.validate()` fails), NumericalFailure (non-finite iterate). The solution
   ///         accessors change only on Success.
-  const Info& solve(const Qp& qp) {
-    assert(qp.horizon() == n_ && qp.nx() == nx_ && qp.nu() == nu_ && qp.ng() == ng_ &&
-           "OcpQpIpm::solve: problem sizes differ from the solver's");
-    info_ = Info{};
-    if (settings_.validate() != Status::Success || qp.validate() != Status::Success) {
-      info_.status = Status::InvalidInput;
-      return info_;
-    }
-    setup(qp);
-    initialise(qp);
-    int small_steps = 0;
-    Scalar mu = residuals(qp);
-    for (int iter = 0;; ++iter) {
-      if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
-          !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
-        info_.status = Status::NumericalFailure;
-        return info_;
-      }
-      if (converged()) {
-        info_.objective = objective(qp);
-        sol_ = it_;
-        has_solution_ = true;
-        info_.status = Status::Success;
-        return info_;
-      }
-      if (m_ > 0 && infeasible(qp)) {
-        info_.status = Status::Infeasible;
-        return info_;
-      }
-      if (iter >= settings_.max_iterations) {
-        info_.status = Status::MaxIterations;
-        return info_;
-      }
-      // One factorisation per iteration (of the barrier Hessian residuals() left in
-      // wx, wu, wg), shared by predictor and corrector.
-      const Status fs = backend_.factorize(qp, work_, qp.x0_fixed, settings_.reg_primal);
-      ++info_.iterations;
-      if (fs != Status::Success) {
-        info_.status = fs;
-        return info_;
-      }
-      // Predictor (affine scaling): rc = t lam.
-      const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
-      Scalar alpha = Scalar(1);
-      if (m_ > 0) {
-        // mu at the affine trial point: (t + a dt)'(lam + a dlam) / m = (comp + a c1 + a^2 c2) / m
-        // with c1 = t'dlam + lam'dt, c2 = dt'dlam summed by the predictor's recovery.
-        const Scalar mu_aff = (mu * Scalar(m_) + alpha_aff * (aff_c1_ + alpha_aff * aff_c2_)) / Scalar(m_);
-        const Scalar ratio = std::max(Scalar(0), mu_aff / mu);
-        const Scalar sigma = ratio * ratio * ratio;
-        info_.sigma = sigma;
-        // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu (same factorisation). The
-        // centring target is floored at a tenth of the complementarity tolerance: driving
-        // mu far below what termination needs only inflates W = lam/t and the round-off.
-        const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
-        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
-      }
-      info_.step_primal = info_.step_dual = alpha;
-      mu = update_and_residuals(qp, alpha);
-      if (alpha < settings_.min_step) {
-        if (++small_steps >= settings_.max_small_steps) {
-          info_.status = Status::MinStepReached;
-          return info_;
-        }
-      } else {
-        small_steps = 0;
-      }
-    }
-  }
+  const Info& solve(const Qp& qp) { return run(qp, false); }
 
-  /// \brief Info of the last solve().
+  /// \brief solve() that keeps the factorisation of the Newton matrix when it does not
+  /// depend on the iterate: for a problem without inequalities the matrix is
+  /// [H E'; E 0] of the data alone, so a receding-horizon re-solve with new x0, q, r, b (and
+  /// the same A, B, Q, R, S) is one backend solve. Used when the problem has no inequality
+  /// and the last factorisation was of a problem without inequalities with the same x0 mode
+  /// (`x0_fixed`) and `reg_primal`; otherwise it is solve(). Allocation-free.
+  /// \pre A, B, Q, R, S (and the sizes) are those of the problem of the last factorisation;
+  ///      this is not checked (it would cost a pass over every matrix). `info().factorizations`
+  ///      is 0 when the factorisation was reused.
+  const Info& resolve(const Qp& qp) { return run(qp, true); }
+
+  /// \brief Info of the last solve() or resolve().
   const Info& info() const noexcept { return info_; }
   /// \brief True once a solve() has succeeded (the accessors below are then meaningful).
   bool has_solution() const noexcept { return has_solution_; }
@@ -406,6 +350,90 @@ class OcpQpIpm {
 
   /// \cond RTOC_INTERNAL
  protected:
+  const Info& run(const Qp& qp, bool reuse) {
+    assert(qp.horizon() == n_ && qp.nx() == nx_ && qp.nu() == nu_ && qp.ng() == ng_ &&
+           "OcpQpIpm::solve: problem sizes differ from the solver's");
+    info_ = Info{};
+    if (settings_.validate() != Status::Success || qp.validate() != Status::Success) {
+      info_.status = Status::InvalidInput;
+      return info_;
+    }
+    setup(qp);
+    initialise(qp);
+    // Without inequalities the Newton matrix is the same at every iterate: factorised at
+    // most once per solve, and not at all by resolve() when the kept one matches.
+    bool factored = reuse && m_ == 0 && plain_factor_ && plain_x0_fixed_ == qp.x0_fixed &&
+                    plain_reg_ == settings_.reg_primal;
+    int small_steps = 0;
+    Scalar mu = residuals(qp);
+    for (int iter = 0;; ++iter) {
+      if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
+          !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
+        info_.status = Status::NumericalFailure;
+        return info_;
+      }
+      if (converged()) {
+        info_.objective = objective(qp);
+        sol_ = it_;
+        has_solution_ = true;
+        info_.status = Status::Success;
+        return info_;
+      }
+      if (m_ > 0 && infeasible(qp)) {
+        info_.status = Status::Infeasible;
+        return info_;
+      }
+      if (iter >= settings_.max_iterations) {
+        info_.status = Status::MaxIterations;
+        return info_;
+      }
+      // One factorisation per iteration (of the barrier Hessian residuals() left in
+      // wx, wu, wg), shared by predictor and corrector.
+      ++info_.iterations;
+      if (!(m_ == 0 && factored)) {
+        plain_factor_ = false;
+        const Status fs = backend_.factorize(qp, work_, qp.x0_fixed, settings_.reg_primal);
+        ++info_.factorizations;
+        if (fs != Status::Success) {
+          info_.status = fs;
+          return info_;
+        }
+        factored = true;
+        if (m_ == 0) {
+          plain_factor_ = true;
+          plain_x0_fixed_ = qp.x0_fixed;
+          plain_reg_ = settings_.reg_primal;
+        }
+      }
+      // Predictor (affine scaling): rc = t lam.
+      const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
+      Scalar alpha = Scalar(1);
+      if (m_ > 0) {
+        // mu at the affine trial point: (t + a dt)'(lam + a dlam) / m = (comp + a c1 + a^2 c2) / m
+        // with c1 = t'dlam + lam'dt, c2 = dt'dlam summed by the predictor's recovery.
+        const Scalar mu_aff = (mu * Scalar(m_) + alpha_aff * (aff_c1_ + alpha_aff * aff_c2_)) / Scalar(m_);
+        const Scalar ratio = std::max(Scalar(0), mu_aff / mu);
+        const Scalar sigma = ratio * ratio * ratio;
+        info_.sigma = sigma;
+        // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu (same factorisation). The
+        // centring target is floored at a tenth of the complementarity tolerance: driving
+        // mu far below what termination needs only inflates W = lam/t and the round-off.
+        const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
+        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
+      }
+      info_.step_primal = info_.step_dual = alpha;
+      mu = update_and_residuals(qp, alpha);
+      if (alpha < settings_.min_step) {
+        if (++small_steps >= settings_.max_small_steps) {
+          info_.status = Status::MinStepReached;
+          return info_;
+        }
+      } else {
+        small_steps = 0;
+      }
+    }
+  }
+
   template <typename T>
   static StageArray<T, N> make_array(Index horizon, const T& proto) {
     if constexpr (N == Dynamic) {
@@ -923,6 +951,9 @@ class OcpQpIpm {
   Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
   Scalar stat_floor_ = 0;  // 8 eps T of the last residuals() (file comment)
   Scalar aff_c1_ = 0, aff_c2_ = 0;  // affine-mu sums of the last predictor (newton_direction)
+  bool plain_factor_ = false;       // the backend holds a factorisation without barrier terms
+  bool plain_x0_fixed_ = true;      // ... made with this x0 mode
+  Scalar plain_reg_ = 0;            // ... and this reg_primal
   bool has_solution_ = false;
   /// \endcond
 };
