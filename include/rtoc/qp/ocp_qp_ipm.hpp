@@ -604,96 +604,94 @@ class OcpQpIpm {
     Scalar& ri = acc.ri;
     Scalar& comp = acc.comp;
     Scalar& terms = acc.terms;
-    {
-      const auto& s = qp[k];
-      const Iterate& z = it_[idx(k)];
-      Work& w = work_[idx(k)];
-      const bool term = (k == n_);
-      row_values(qp, k, z, w.v);
-      // Inequality residuals, complementarity and barrier Hessian of the listed rows only
-      // (rows without a finite side hold placeholders that no pass reads).
-      Scalar lam_max = 0;
-      // Weff_l + Weff_u goes straight into wx, wu, wg (row_entry): a copy from a row-sized
-      // scratch would read whole vectors just written entry by entry, a store-forwarding
-      // stall per stage on the processor.
-      w.wx.setZero();
-      w.wu.setZero();
-      w.wg.setZero();
-      for (Index j = 0; j < w.nrows; ++j) {
-        const Index i = w.rows(j);
-        Scalar el = 0, eu = 0;
-        if (w.ml(i) > 0) {
-          w.rql(i) = w.v(i) - w.lb(i) + z.s_l(i) - z.t_l(i);
-          acc_abs(ri, w.rql(i));
-          acc_abs(lam_max, z.lam_l(i));
-          comp += z.t_l(i) * z.lam_l(i);
-          w.wl(i) = el = z.lam_l(i) / z.t_l(i);
-          if (w.msl(i) > 0) {
-            w.rsl(i) = s.Zl(i) * z.s_l(i) + s.zl(i) - z.lam_l(i) - z.ls_l(i);
-            acc_abs(rs, w.rsl(i));
-            comp += z.s_l(i) * z.ls_l(i);
-            w.wsl(i) = s.Zl(i) + el + z.ls_l(i) / z.s_l(i);
-            el -= el * el / w.wsl(i);
-          }
+    const auto& s = qp[k];
+    const Iterate& z = it_[idx(k)];
+    Work& w = work_[idx(k)];
+    const bool term = (k == n_);
+    row_values(qp, k, z, w.v);
+    // Inequality residuals, complementarity and barrier Hessian of the listed rows only
+    // (rows without a finite side hold placeholders that no pass reads).
+    Scalar lam_max = 0;
+    // Weff_l + Weff_u goes straight into wx, wu, wg (row_entry): a copy from a row-sized
+    // scratch would read whole vectors just written entry by entry, a store-forwarding
+    // stall per stage on the processor.
+    w.wx.setZero();
+    w.wu.setZero();
+    w.wg.setZero();
+    for (Index j = 0; j < w.nrows; ++j) {
+      const Index i = w.rows(j);
+      Scalar el = 0, eu = 0;
+      if (w.ml(i) > 0) {
+        w.rql(i) = w.v(i) - w.lb(i) + z.s_l(i) - z.t_l(i);
+        acc_abs(ri, w.rql(i));
+        acc_abs(lam_max, z.lam_l(i));
+        comp += z.t_l(i) * z.lam_l(i);
+        w.wl(i) = el = z.lam_l(i) / z.t_l(i);
+        if (w.msl(i) > 0) {
+          w.rsl(i) = s.Zl(i) * z.s_l(i) + s.zl(i) - z.lam_l(i) - z.ls_l(i);
+          acc_abs(rs, w.rsl(i));
+          comp += z.s_l(i) * z.ls_l(i);
+          w.wsl(i) = s.Zl(i) + el + z.ls_l(i) / z.s_l(i);
+          el -= el * el / w.wsl(i);
         }
-        if (w.mu(i) > 0) {
-          w.rqu(i) = w.ub(i) - w.v(i) + z.s_u(i) - z.t_u(i);
-          acc_abs(ri, w.rqu(i));
-          acc_abs(lam_max, z.lam_u(i));
-          comp += z.t_u(i) * z.lam_u(i);
-          w.wuu(i) = eu = z.lam_u(i) / z.t_u(i);
-          if (w.msu(i) > 0) {
-            w.rsu(i) = s.Zu(i) * z.s_u(i) + s.zu(i) - z.lam_u(i) - z.ls_u(i);
-            acc_abs(rs, w.rsu(i));
-            comp += z.s_u(i) * z.ls_u(i);
-            w.wsu(i) = s.Zu(i) + eu + z.ls_u(i) / z.s_u(i);
-            eu -= eu * eu / w.wsu(i);
-          }
+      }
+      if (w.mu(i) > 0) {
+        w.rqu(i) = w.ub(i) - w.v(i) + z.s_u(i) - z.t_u(i);
+        acc_abs(ri, w.rqu(i));
+        acc_abs(lam_max, z.lam_u(i));
+        comp += z.t_u(i) * z.lam_u(i);
+        w.wuu(i) = eu = z.lam_u(i) / z.t_u(i);
+        if (w.msu(i) > 0) {
+          w.rsu(i) = s.Zu(i) * z.s_u(i) + s.zu(i) - z.lam_u(i) - z.ls_u(i);
+          acc_abs(rs, w.rsu(i));
+          comp += z.s_u(i) * z.ls_u(i);
+          w.wsu(i) = s.Zu(i) + eu + z.ls_u(i) / z.s_u(i);
+          eu -= eu * eu / w.wsu(i);
         }
-        row_entry(i, w.wx, w.wu, w.wg) = el + eu;
       }
-      // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
-      // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
-      // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
-      acc_abs(terms, w.gmax * lam_max);
-      // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu are scratch
-      // here (Q x + S'u, R u + S x) and get the Newton right-hand side in newton_direction().
-      // Net row multiplier lam_u - lam_l (0 on unlisted rows), read from the iterate.
-      w.cx = z.lam_u.head(nx_) - z.lam_l.head(nx_);
-      if constexpr (NG != 0) {
-        w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);  // scratch
-        w.cx.noalias() += s.C.transpose() * w.vg;
-      }
-      if (k > 0) w.cx -= it_[idx(k - 1)].pi;
-      mul(w.hx, s.Q, z.x);
-      if (!term) {
-        mul_add(w.cx, s.A.transpose(), z.pi);
-        mul_add(w.hx, s.S.transpose(), z.u);
-        w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
-        if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
-        mul_add(w.cu, s.B.transpose(), z.pi);
-        mul(w.hu, s.R, z.u);
-        mul_add(w.hu, s.S, z.x);
-        w.ru = w.cu + w.hu + s.r;
-        // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
-        terms = std::max({terms, inf_norm(w.cu), inf_norm(w.hu)});
-        w.rb = s.b - it_[idx(k + 1)].x;
-        mul_add(w.rb, s.A, z.x);
-        mul_add(w.rb, s.B, z.u);
-        rs = std::max(rs, inf_norm(w.ru));
-        re = std::max(re, inf_norm(w.rb));
-      } else {
-        w.cu.setZero();
-        w.ru.setZero();
-      }
-      w.rx = w.cx + w.hx + s.q;
-      if (k > 0 || !qp.x0_fixed) {
-        rs = std::max(rs, inf_norm(w.rx));
-        terms = std::max({terms, inf_norm(w.cx), inf_norm(w.hx)});
-        // pi_{k-1} is a term of rx by itself: E'pi = A'pi_k - pi_{k-1} cancels to a small
-        // difference near a smooth optimum, while its rounding is eps |pi_{k-1}|.
-        if (k > 0) terms = std::max(terms, inf_norm(it_[idx(k - 1)].pi));
-      }
+      row_entry(i, w.wx, w.wu, w.wg) = el + eu;
+    }
+    // Rounding floor (file comment): the net multiplier errs by eps max(|lam_l|,
+    // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
+    // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
+    acc_abs(terms, w.gmax * lam_max);
+    // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu are scratch
+    // here (Q x + S'u, R u + S x) and get the Newton right-hand side in newton_direction().
+    // Net row multiplier lam_u - lam_l (0 on unlisted rows), read from the iterate.
+    w.cx = z.lam_u.head(nx_) - z.lam_l.head(nx_);
+    if constexpr (NG != 0) {
+      w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);  // scratch
+      w.cx.noalias() += s.C.transpose() * w.vg;
+    }
+    if (k > 0) w.cx -= it_[idx(k - 1)].pi;
+    mul(w.hx, s.Q, z.x);
+    if (!term) {
+      mul_add(w.cx, s.A.transpose(), z.pi);
+      mul_add(w.hx, s.S.transpose(), z.u);
+      w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
+      if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
+      mul_add(w.cu, s.B.transpose(), z.pi);
+      mul(w.hu, s.R, z.u);
+      mul_add(w.hu, s.S, z.x);
+      w.ru = w.cu + w.hu + s.r;
+      // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
+      terms = std::max({terms, inf_norm(w.cu), inf_norm(w.hu)});
+      w.rb = s.b - it_[idx(k + 1)].x;
+      mul_add(w.rb, s.A, z.x);
+      mul_add(w.rb, s.B, z.u);
+      rs = std::max(rs, inf_norm(w.ru));
+      re = std::max(re, inf_norm(w.rb));
+    } else {
+      w.cu.setZero();
+      w.ru.setZero();
+    }
+    w.rx = w.cx + w.hx + s.q;
+    if (k > 0 || !qp.x0_fixed) {
+      rs = std::max(rs, inf_norm(w.rx));
+      terms = std::max({terms, inf_norm(w.cx), inf_norm(w.hx)});
+      // pi_{k-1} is a term of rx by itself: E'pi = A'pi_k - pi_{k-1} cancels to a small
+      // difference near a smooth optimum, while its rounding is eps |pi_{k-1}|.
+      if (k > 0) terms = std::max(terms, inf_norm(it_[idx(k - 1)].pi));
     }
   }
 
