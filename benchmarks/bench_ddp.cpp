@@ -60,16 +60,18 @@ void run(benchmark::State& st, Solver& solver, const X& x0, const U& u0) {
                                                   benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
-rtoc::IlqrSettings<double> settings(bool second_order) {
+using rtoc::DynamicsHessian;
+
+rtoc::IlqrSettings<double> settings(DynamicsHessian mode) {
   rtoc::IlqrSettings<double> s;
-  if (second_order) s.dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  s.dynamics_hessian = mode;
   return s;
 }
 
 template <int N>
-void BM_CartPole(benchmark::State& st, double bound, bool second_order = false) {
+void BM_CartPole(benchmark::State& st, double bound, DynamicsHessian mode = DynamicsHessian::GaussNewton) {
   const CartPoleProblem p = cartpole_problem(bound);
-  rtoc::IlqrSolver<CartPoleProblem, N> solver(p, settings(second_order), 200);
+  rtoc::IlqrSolver<CartPoleProblem, N> solver(p, settings(mode), 200);
   run(st, solver, Eigen::Vector4d::Zero(), std::vector<U1>(200, U1::Zero()));
 }
 
@@ -101,9 +103,9 @@ void BM_CartPoleFddpStraightLine(benchmark::State& st) {
 }
 
 template <int N>
-void BM_Quadrotor(benchmark::State& st, bool second_order = false) {
+void BM_Quadrotor(benchmark::State& st, DynamicsHessian mode = DynamicsHessian::GaussNewton) {
   const QuadProblem p = quad_problem();
-  rtoc::IlqrSolver<QuadProblem, N> solver(p, settings(second_order), 40);
+  rtoc::IlqrSolver<QuadProblem, N> solver(p, settings(mode), 40);
   const Quad quad;
   run(st, solver, quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(40, quad.hover_input()));
 }
@@ -116,10 +118,22 @@ void BM_CartPoleBox3_Fixed(benchmark::State& st) { BM_CartPole<200>(st, 3.0); }
 void BM_CartPoleBox3_Dynamic(benchmark::State& st) { BM_CartPole<rtoc::Dynamic>(st, 3.0); }
 void BM_Quadrotor_Fixed(benchmark::State& st) { BM_Quadrotor<40>(st); }
 void BM_Quadrotor_Dynamic(benchmark::State& st) { BM_Quadrotor<rtoc::Dynamic>(st); }
-// Second-order backward pass (DynamicsHessian::FiniteDifference).
-void BM_CartPoleBox10_SecondOrder(benchmark::State& st) { BM_CartPole<200>(st, 10.0, true); }
-void BM_CartPoleBox3_SecondOrder(benchmark::State& st) { BM_CartPole<200>(st, 3.0, true); }
-void BM_Quadrotor_SecondOrder(benchmark::State& st) { BM_Quadrotor<40>(st, true); }
+// Second-order backward pass: exact (DynamicsHessian::Exact, models with the hook) and
+// from differences of the Jacobians (FiniteDifference).
+void BM_CartPoleBox10_SecondOrderExact(benchmark::State& st) {
+  BM_CartPole<200>(st, 10.0, DynamicsHessian::Exact);
+}
+void BM_CartPoleBox10_SecondOrderExact_Dynamic(benchmark::State& st) {
+  BM_CartPole<rtoc::Dynamic>(st, 10.0, DynamicsHessian::Exact);
+}
+void BM_CartPoleBox3_SecondOrderExact(benchmark::State& st) { BM_CartPole<200>(st, 3.0, DynamicsHessian::Exact); }
+void BM_CartPoleBox10_SecondOrder(benchmark::State& st) {
+  BM_CartPole<200>(st, 10.0, DynamicsHessian::FiniteDifference);
+}
+void BM_CartPoleBox3_SecondOrder(benchmark::State& st) {
+  BM_CartPole<200>(st, 3.0, DynamicsHessian::FiniteDifference);
+}
+void BM_Quadrotor_SecondOrder(benchmark::State& st) { BM_Quadrotor<40>(st, DynamicsHessian::FiniteDifference); }
 
 BENCHMARK(BM_CartPoleBox10_Fixed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleBox10_Dynamic)->Unit(benchmark::kMillisecond);
@@ -129,6 +143,9 @@ BENCHMARK(BM_CartPoleUnbounded)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleFddpStraightLine)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Quadrotor_Fixed)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Quadrotor_Dynamic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CartPoleBox10_SecondOrderExact)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CartPoleBox10_SecondOrderExact_Dynamic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_CartPoleBox3_SecondOrderExact)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleBox10_SecondOrder)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CartPoleBox3_SecondOrder)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Quadrotor_SecondOrder)->Unit(benchmark::kMillisecond);

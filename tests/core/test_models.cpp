@@ -681,6 +681,172 @@ TEST(Integrators, FloatAgreesWithDoubleToFloatPrecision) {
   EXPECT_LT(rel_err(bf.cast<double>().eval(), bd), 1e-5);
 }
 
+// ---------------------------------------------------------------- second order
+
+// A model with curvature in every block of z = (x, u) and two inputs, for the second-order
+// pass (the cart-pole has none in u-u and a single input):
+//   f = (x1 x2 + u0^2,  sin(x0) u1,  x0 u0 u1 + cos(x2)).
+// Fixed or Dynamic sizes (run-time sizes 3 and 2).
+template <int NX_, int NU_>
+struct CurvedModel {
+  using Scalar = double;
+  static constexpr int nx = NX_;
+  static constexpr int nu = NU_;
+  using State = rtoc::Vec<double, nx>;
+  using Input = rtoc::Vec<double, nu>;
+  using StateJacobian = rtoc::Mat<double, nx, nx>;
+  using InputJacobian = rtoc::Mat<double, nx, nu>;
+  using Hessian = rtoc::SqMat<double, rtoc::size_add(nx, nu)>;
+  rtoc::Index state_dim() const noexcept { return 3; }
+  rtoc::Index input_dim() const noexcept { return 2; }
+  void f(const State& x, const Input& u, State& xdot) const {
+    xdot(0) = x(1) * x(2) + u(0) * u(0);
+    xdot(1) = std::sin(x(0)) * u(1);
+    xdot(2) = x(0) * u(0) * u(1) + std::cos(x(2));
+  }
+  void jacobians(const State& x, const Input& u, StateJacobian& fx, InputJacobian& fu) const {
+    fx << 0, x(2), x(1), std::cos(x(0)) * u(1), 0, 0, u(0) * u(1), 0, -std::sin(x(2));
+    fu << 2 * u(0), 0, 0, std::sin(x(0)), x(0) * u(1), x(0) * u(0);
+  }
+  // z = (x0, x1, x2, u0, u1)
+  void hessian_contraction(const State& x, const Input& u, const State& a, Hessian& h) const {
+    h.setZero(5, 5);
+    h(1, 2) = h(2, 1) = a(0);
+    h(3, 3) = 2 * a(0);
+    h(0, 0) = -std::sin(x(0)) * u(1) * a(1);
+    h(0, 4) = h(4, 0) = std::cos(x(0)) * a(1) + u(0) * a(2);
+    h(0, 3) = h(3, 0) = u(1) * a(2);
+    h(3, 4) = h(4, 3) = x(0) * a(2);
+    h(2, 2) = -std::cos(x(2)) * a(2);
+  }
+};
+using Curved = CurvedModel<3, 2>;
+using CurvedDyn = CurvedModel<rtoc::Dynamic, rtoc::Dynamic>;
+
+// Central differences in z = (x, u) of the vector g(z) = [Jx Ju]' a (the gradient of a'f
+// or a'F, from exact Jacobians): its Jacobian is the Hessian of a'f. Errors as for
+// fd_jacobian (Jacobian entries are O(1..100) here), so kFdTol applies.
+template <class Hess, class State, class Input, class Grad>
+Hess fd_hessian(const State& x, const Input& u, Grad&& grad) {
+  const rtoc::Index nx = x.size(), nu = u.size(), nz = nx + nu;
+  Hess h = Hess::Zero(nz, nz);
+  Hess gp = Hess::Zero(nz, 1), gm = gp;  // column storage (fixed Hess is square)
+  for (rtoc::Index j = 0; j < nz; ++j) {
+    State xp = x, xm = x;
+    Input up = u, um = u;
+    if (j < nx) {
+      xp(j) += kFdStep;
+      xm(j) -= kFdStep;
+    } else {
+      up(j - nx) += kFdStep;
+      um(j - nx) -= kFdStep;
+    }
+    Eigen::VectorXd a = grad(xp, up), b = grad(xm, um);
+    h.col(j) = (a - b) / (2 * kFdStep);
+  }
+  return h;
+}
+
+template <class Model>
+void check_model_hessian(const Model& m, const typename Model::State& x, const typename Model::Input& u,
+                         const typename Model::State& a) {
+  using H = rtoc::SqMat<double, rtoc::size_add(Model::nx, Model::nu)>;
+  const rtoc::Index nx = m.state_dim(), nu = m.input_dim();
+  H h = H::Zero(nx + nu, nx + nu);
+  m.hessian_contraction(x, u, a, h);
+  const H fd = fd_hessian<Eigen::MatrixXd>(x, u, [&](const typename Model::State& xv, const typename Model::Input& uv) {
+    typename Model::StateJacobian fx = Model::StateJacobian::Zero(nx, nx);
+    typename Model::InputJacobian fu = Model::InputJacobian::Zero(nx, nu);
+    m.jacobians(xv, uv, fx, fu);
+    Eigen::VectorXd g(nx + nu);
+    g << fx.transpose() * a, fu.transpose() * a;
+    return g;
+  });
+  EXPECT_LT(rel_err(h, fd), kFdTol);
+  EXPECT_EQ(h, h.transpose());
+}
+
+TEST(CartPole, HessianContractionMatchesFiniteDifferencesOfTheJacobians) {
+  const CartPole m;
+  for (int t = 0; t < 200; ++t) {
+    CartPole::State a;
+    for (int i = 0; i < 4; ++i) a(i) = uniform(-3, 3);
+    check_model_hessian(m, random_cartpole_state(), CartPole::Input(uniform(-10, 10)), a);
+  }
+  const Curved c;
+  check_model_hessian(c, Curved::State(0.3, -1.2, 0.7), Curved::Input(0.5, -2.0), Curved::State(1.0, -0.5, 2.0));
+}
+
+// d^2 (v'F) / dz^2 of a step from the recorded tape, against central differences of the
+// step's exact Jacobians (themselves checked against differences of the step above).
+template <class Integrator, class Model>
+void check_step_hessian(const Model& m, double dt, const typename Model::State& x, const typename Model::Input& u,
+                        const typename Model::State& v) {
+  Integrator integ(m, dt);
+  const rtoc::Index nx = m.state_dim(), nu = m.input_dim();
+  typename Integrator::Tape tape = integ.make_tape();
+  typename Model::State xn = Model::State::Zero(nx), xn_plain = xn;
+  typename Integrator::TangentJacobian a = Integrator::TangentJacobian::Zero(nx, nx), a_plain = a;
+  typename Integrator::TangentInputJacobian b = Integrator::TangentInputJacobian::Zero(nx, nu), b_plain = b;
+  ASSERT_EQ(integ.step_tangent(x, u, xn, a, b, tape), Status::Success);
+  ASSERT_EQ(integ.step_tangent(x, u, xn_plain, a_plain, b_plain), Status::Success);
+  EXPECT_EQ(xn, xn_plain);  // recording does not change the step
+  EXPECT_EQ(a, a_plain);
+  EXPECT_EQ(b, b_plain);
+  typename Integrator::Hessian h = Integrator::Hessian::Zero(nx + nu, nx + nu);
+  integ.hessian(tape, v, h);
+  const Eigen::MatrixXd fd =
+      fd_hessian<Eigen::MatrixXd>(x, u, [&](const typename Model::State& xv, const typename Model::Input& uv) {
+        typename Model::State o = Model::State::Zero(nx);
+        typename Model::StateJacobian fx = Model::StateJacobian::Zero(nx, nx);
+        typename Model::InputJacobian fu = Model::InputJacobian::Zero(nx, nu);
+        EXPECT_EQ(integ.step(xv, uv, o, fx, fu), Status::Success);
+        Eigen::VectorXd g(nx + nu);
+        g << fx.transpose() * v, fu.transpose() * v;
+        return g;
+      });
+  EXPECT_LT(rel_err(h, fd), kFdTol);
+  // Symmetric up to the rounding of the sums Z' M Z.
+  EXPECT_LT(rel_err(h, h.transpose().eval()), 1e-14);
+}
+
+TEST(Rk4, SecondOrderPassMatchesFiniteDifferencesOfTheStepJacobians) {
+  static_assert(rtoc::Rk4<CartPole>::has_exact_hessian && rtoc::Euler<Curved>::has_exact_hessian, "");
+  static_assert(!rtoc::Rk4<Quad>::has_exact_hessian, "no hook, and a manifold");
+  const CartPole cp;
+  const Curved c;
+  const CurvedDyn cd;
+  for (int t = 0; t < 50; ++t) {
+    CartPole::State v;
+    for (int i = 0; i < 4; ++i) v(i) = uniform(-3, 3);
+    const CartPole::State x = random_cartpole_state();
+    const CartPole::Input u(uniform(-10, 10));
+    check_step_hessian<rtoc::Rk4<CartPole>>(cp, 0.05, x, u, v);
+    check_step_hessian<rtoc::Euler<CartPole>>(cp, 0.05, x, u, v);
+    const Curved::State xc(uniform(-1, 1), uniform(-1, 1), uniform(-1, 1)), vc(uniform(-2, 2), uniform(-2, 2), uniform(-2, 2));
+    const Curved::Input uc(uniform(-1, 1), uniform(-1, 1));
+    check_step_hessian<rtoc::Rk4<Curved>>(c, 0.1, xc, uc, vc);
+    check_step_hessian<rtoc::Euler<Curved>>(c, 0.1, xc, uc, vc);
+    const CurvedDyn::State xd = xc, vd = vc;
+    const CurvedDyn::Input ud = uc;
+    check_step_hessian<rtoc::Rk4<CurvedDyn>>(cd, 0.1, xd, ud, vd);
+  }
+}
+
+TEST(Rk4, SecondOrderPassIsZeroForALinearModel) {
+  // The double integrator's contraction is 0, so the recorded sweep must give exactly 0.
+  using DI = rtoc::models::DoubleIntegrator<double, 2>;
+  rtoc::Rk4<DI> rk4(DI{}, 0.1);
+  auto tape = rk4.make_tape();
+  DI::State x(1, 2, 3, 4), xn;
+  rtoc::Rk4<DI>::TangentJacobian a;
+  rtoc::Rk4<DI>::TangentInputJacobian b;
+  ASSERT_EQ(rk4.step_tangent(x, DI::Input(0.5, -0.5), xn, a, b, tape), Status::Success);
+  rtoc::Rk4<DI>::Hessian h = rtoc::Rk4<DI>::Hessian::Constant(7.0);
+  rk4.hessian(tape, DI::State(1, -1, 2, -2), h);
+  EXPECT_TRUE((h.array() == 0.0).all());
+}
+
 // ---------------------------------------------------------------- allocations
 
 TEST(Allocations, HotPathsAllocateNothing) {
@@ -708,6 +874,10 @@ TEST(Allocations, HotPathsAllocateNothing) {
   RB::Tangent dx = RB::Tangent::Constant(0.1);
   Eigen::Matrix<double, 13, 12> jint;
   Eigen::Matrix<double, 12, 13> j0, j1;
+  rtoc::Rk4<CartPole>::Tape tape = rc.make_tape();
+  rtoc::Rk4<CartPole>::TangentJacobian ac;
+  rtoc::Rk4<CartPole>::TangentInputJacobian bc;
+  rtoc::Rk4<CartPole>::Hessian hc;
 
   rtoc::testing::AllocationScope scope;
   cp.f(xc, CartPole::Input(1), xcn);
@@ -726,6 +896,8 @@ TEST(Allocations, HotPathsAllocateNothing) {
   EXPECT_EQ(rd.step(xd, ud, xdn), Status::Success);
   EXPECT_EQ(rd.step(xd, ud, xdn, ad, bd), Status::Success);
   EXPECT_EQ(rd.step_tangent(xd, ud, xdn, ad, bd), Status::Success);
+  EXPECT_EQ(rc.step_tangent(xc, CartPole::Input(1), xcn, ac, bc, tape), Status::Success);
+  rc.hessian(tape, xcn, hc);
   EXPECT_EQ(scope.allocations(), 0u);
 }
 

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "rtoc/core/allocation_counter.hpp"
@@ -175,6 +176,46 @@ TEST(BoxQp, AllClampedIsReported) {
   EXPECT_EQ(info.status, Status::Success);
   EXPECT_EQ(qp.solution(), Eigen::Vector2d(1, -1));
   EXPECT_EQ(qp.free_count(), 0);
+}
+
+TEST(BoxQp, OneVariableClosedFormAgreesWithTheIterationOnADecoupledPair) {
+  // n = 1 takes the closed form clamp(-g/h); the same variable inside a 2-variable problem
+  // with a decoupled second variable (h22 = 1, g2 = 0, free at 0) goes through the
+  // projected-Newton iteration. Same minimiser to a few ulps, same clamped/free status,
+  // both converged; the free K row is the division by h.
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<double> ud(-3, 3);
+  rtoc::BoxQp<double, 1> one;
+  rtoc::BoxQp<double, 2> two;
+  int clamped = 0;
+  for (int t = 0; t < 300; ++t) {
+    const double h = std::exp(ud(rng)), g = 3 * ud(rng), lb = -std::abs(ud(rng)), ub = std::abs(ud(rng));
+    const double x0 = (t % 3 == 0) ? lb : (t % 3 == 1 ? ub : ud(rng));
+    const auto& a = one.solve(Eigen::Matrix<double, 1, 1>(h), Eigen::Matrix<double, 1, 1>(g),
+                              Eigen::Matrix<double, 1, 1>(lb), Eigen::Matrix<double, 1, 1>(ub),
+                              Eigen::Matrix<double, 1, 1>(x0));
+    const auto& b = two.solve(Eigen::Vector2d(h, 1).asDiagonal().toDenseMatrix(), Eigen::Vector2d(g, 0),
+                              Eigen::Vector2d(lb, -1), Eigen::Vector2d(ub, 1), Eigen::Vector2d(x0, 0));
+    ASSERT_EQ(a.status, Status::Success);
+    ASSERT_EQ(b.status, Status::Success);
+    EXPECT_NEAR(one.solution()(0), two.solution()(0), 1e-14 * (1 + std::abs(g / h))) << t;
+    EXPECT_EQ(one.free()(0), two.free()(0)) << t;
+    EXPECT_EQ(a.result == rtoc::BoxQpResult::AllClamped, !one.free()(0));
+    if (one.free()(0)) {
+      Eigen::Matrix<double, 1, 3> k(1.0, -2.0, 0.5);
+      one.solve_free_in_place(k);
+      EXPECT_NEAR((k - Eigen::Matrix<double, 1, 3>(1.0, -2.0, 0.5) / h).norm(), 0.0, 1e-14 * (1 + 2 / h));
+    }
+    clamped += !one.free()(0);
+  }
+  EXPECT_GT(clamped, 50);
+  EXPECT_LT(clamped, 250);
+  // h <= 0: NotPositiveDefinite, unless x0 sits at a bound with the gradient pushing outward.
+  using V1 = Eigen::Matrix<double, 1, 1>;
+  EXPECT_EQ(one.solve(V1(-1.0), V1(0.5), V1(-1.0), V1(1.0), V1(0.2)).result, rtoc::BoxQpResult::NotPositiveDefinite);
+  EXPECT_EQ(one.solve(V1(0.0), V1(0.5), V1(-1.0), V1(1.0), V1(0.2)).result, rtoc::BoxQpResult::NotPositiveDefinite);
+  EXPECT_EQ(one.solve(V1(-1.0), V1(2.0), V1(-1.0), V1(1.0), V1(-1.0)).result, rtoc::BoxQpResult::AllClamped);
+  EXPECT_EQ(one.solution()(0), -1.0);
 }
 
 TEST(BoxQp, IndefiniteFreeBlockIsNotPositiveDefinite) {
@@ -741,23 +782,33 @@ TEST(Ilqr, QuadrotorPointToPointIsStationaryOnTheManifold) {
 
 // ==================================================== second-order (DDP) mode
 
-rtoc::IlqrSettings<double> second_order_settings() {
+rtoc::IlqrSettings<double> second_order_settings(
+    rtoc::DynamicsHessian mode = rtoc::DynamicsHessian::FiniteDifference) {
   rtoc::IlqrSettings<double> s;
-  s.dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  s.dynamics_hessian = mode;
   return s;
 }
 
-TEST(Ilqr, SecondOrderModeOnTheLqProblemIsTheGaussNewtonStep) {
+class IlqrSecondOrder : public ::testing::TestWithParam<rtoc::DynamicsHessian> {};
+INSTANTIATE_TEST_SUITE_P(Modes, IlqrSecondOrder,
+                         ::testing::Values(rtoc::DynamicsHessian::FiniteDifference, rtoc::DynamicsHessian::Exact),
+                         [](const auto& info) {
+                           return std::string(info.param == rtoc::DynamicsHessian::Exact ? "Exact"
+                                                                                         : "FiniteDifference");
+                         });
+
+TEST_P(IlqrSecondOrder, OnTheLqProblemItIsTheGaussNewtonStep) {
   // Linear dynamics: the Jacobians are the same at every point, so the stored differences
-  // D_j are exactly 0 and the second-order backward pass is the Gauss-Newton one, bit for
-  // bit; both equal the dense KKT solve (1e-9 as in LqProblemOneIterationMatchesDenseKkt).
+  // D_j are exactly 0 (and the double integrator's exact contraction is 0): the
+  // second-order backward pass is the Gauss-Newton one, bit for bit; both equal the dense
+  // KKT solve (1e-9 as in LqProblemOneIterationMatchesDenseKkt).
   const DIProblem p = lq_problem();
   std::vector<Eigen::Vector4d> xs_ref;
   std::vector<Eigen::Vector2d> us_ref;
   lq_kkt(p, xs_ref, us_ref);
   rtoc::IlqrSettings<double> gn;
   gn.lambda_init = 0;
-  rtoc::IlqrSettings<double> so = second_order_settings();
+  rtoc::IlqrSettings<double> so = second_order_settings(GetParam());
   so.lambda_init = 0;
   rtoc::IlqrSolver<DIProblem, kLqN> a(p, gn), b(p, so);
   const std::vector<Eigen::Vector2d> u0(kLqN, Eigen::Vector2d::Zero());
@@ -775,8 +826,9 @@ TEST(Ilqr, SecondOrderModeOnTheLqProblemIsTheGaussNewtonStep) {
 
 template <typename Problem, int N, typename X, typename U>
 void expect_second_order_reaches_the_gauss_newton_optimum(const Problem& p, const X& x0, const U& u0,
-                                                           int min_ratio, const char* name) {
-  rtoc::IlqrSolver<Problem, N> gn(p), so(p, second_order_settings());
+                                                           int min_ratio, const char* name,
+                                                           rtoc::DynamicsHessian mode) {
+  rtoc::IlqrSolver<Problem, N> gn(p), so(p, second_order_settings(mode));
   Recorder<double> rec;
   so.set_callback(&Recorder<double>::record, &rec);
   const auto& a = gn.solve(x0, u0);
@@ -806,12 +858,38 @@ void expect_second_order_reaches_the_gauss_newton_optimum(const Problem& p, cons
               name, b.iterations, a.iterations, b.cost, a.cost, du, g.max_free);
 }
 
-TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheCartPoleInAFractionOfTheSteps) {
+TEST_P(IlqrSecondOrder, ReachesTheGaussNewtonOptimumOfTheCartPoleInAFractionOfTheSteps) {
   const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
   expect_second_order_reaches_the_gauss_newton_optimum<CartPoleProblem<double>, kCartPoleN>(
-      cartpole_problem<double>(10.0), Eigen::Vector4d::Zero(), u0, 8, "cart-pole |u|<=10");
+      cartpole_problem<double>(10.0), Eigen::Vector4d::Zero(), u0, 8, "cart-pole |u|<=10", GetParam());
   expect_second_order_reaches_the_gauss_newton_optimum<CartPoleProblem<double>, kCartPoleN>(
-      cartpole_problem<double>(3.0), Eigen::Vector4d::Zero(), u0, 4, "cart-pole |u|<=3");
+      cartpole_problem<double>(3.0), Eigen::Vector4d::Zero(), u0, 4, "cart-pole |u|<=3", GetParam());
+}
+
+TEST(Ilqr, ExactAndFiniteDifferenceSecondOrderModesTakeTheSameSteps) {
+  // The two modes differ only by the ~sqrt(eps) error of the differences in the Newton
+  // matrix, so on the canonical cart-pole they accept the same step sizes and reach the
+  // same optimum; the exact pass may save an iteration at the end (quadratic rate without
+  // the differences' error floor), not more.
+  const auto p = cartpole_problem<double>(10.0);
+  const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
+  rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> fd(p, second_order_settings()),
+      ex(p, second_order_settings(rtoc::DynamicsHessian::Exact));
+  const auto& a = fd.solve(Eigen::Vector4d::Zero(), u0);
+  const auto& b = ex.solve(Eigen::Vector4d::Zero(), u0);
+  ASSERT_EQ(a.status, Status::Success);
+  ASSERT_EQ(b.status, Status::Success);
+  EXPECT_NEAR(b.cost, a.cost, 1e-10 * (1 + a.cost));
+  EXPECT_LE(std::abs(a.iterations - b.iterations), 2);
+  double du = 0;
+  for (std::size_t k = 0; k < ex.inputs().size(); ++k)
+    du = std::max(du, (ex.inputs()[k] - fd.inputs()[k]).lpNorm<Eigen::Infinity>());
+  // Both at -dV1 <= 2.2e-12 (1 + J): |u - u*| ~ sqrt(2 tol (1 + J) / lambda_min(Hessian))
+  // with the reduced Hessian's smallest eigenvalue ~1e-2 here: ~1e-5.
+  EXPECT_LE(du, 1e-4);
+  std::printf("[ cart-pole ] exact second order: %d iterations, %d backward passes (differences %d, %d), "
+              "max |u_exact - u_fd| %.2e\n",
+              b.iterations, b.backward_passes, a.iterations, a.backward_passes, du);
 }
 
 TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheQuadrotor) {
@@ -820,7 +898,7 @@ TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheQuadrotor) {
   const Quad quad;
   expect_second_order_reaches_the_gauss_newton_optimum<QuadProblem, kQuadN>(
       quad_problem(), quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(kQuadN, quad.hover_input()),
-      2, "quadrotor");
+      2, "quadrotor", rtoc::DynamicsHessian::FiniteDifference);
 }
 
 // ============================================================= allocation, statuses
@@ -832,6 +910,7 @@ TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
   const QuadProblem pq = quad_problem();
   rtoc::IlqrSolver<QuadProblem, kQuadN> quad_solver(pq);
   rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> second_order(p, second_order_settings());
+  rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> exact(p, second_order_settings(rtoc::DynamicsHessian::Exact));
   const Quad quad;
   const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
   const std::vector<Eigen::Vector4d> uq(kQuadN, quad.hover_input());
@@ -845,8 +924,10 @@ TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
   const Status d = quad_solver.solve(quad.hover_state(Quad::V3(0, 0, 1)), uq).status;
   const Status e = fixed.solve(Eigen::Vector4d::Zero()).status;  // warm start
   const Status f = second_order.solve(Eigen::Vector4d::Zero(), u0).status;
+  const Status g = exact.solve(Eigen::Vector4d::Zero(), u0).status;
   EXPECT_EQ(scope.allocations(), 0u);
   EXPECT_EQ(f, Status::Success);
+  EXPECT_EQ(g, Status::Success);
   EXPECT_EQ(a, Status::Success);
   EXPECT_EQ(b, Status::Success);
   EXPECT_EQ(c, Status::Success);
@@ -936,6 +1017,23 @@ TEST_F(IlqrBadInput, SecondOrderModeSelectedAfterConstructionIsInvalidInput) {
   solver_.settings().dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
   solver_.solve(kLqX0, u0_);
   expect_untouched();
+}
+
+TEST_F(IlqrBadInput, ExactSecondOrderModeSelectedAfterConstructionIsInvalidInput) {
+  solver_.settings().dynamics_hessian = rtoc::DynamicsHessian::Exact;
+  solver_.solve(kLqX0, u0_);
+  expect_untouched();
+}
+
+TEST(Ilqr, ExactSecondOrderModeWithoutTheExactPassIsInvalidInput) {
+  // The quadrotor has no hessian_contraction and a manifold state: the constructor accepts
+  // the settings, every solve reports InvalidInput.
+  static_assert(!rtoc::Rk4<Quad>::has_exact_hessian, "");
+  const Quad quad;
+  rtoc::IlqrSolver<QuadProblem, kQuadN> solver(quad_problem(), second_order_settings(rtoc::DynamicsHessian::Exact));
+  EXPECT_EQ(solver.solve(quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(kQuadN, quad.hover_input()))
+                .status,
+            Status::InvalidInput);
 }
 
 TEST_F(IlqrBadInput, InvalidSettings) {

@@ -25,6 +25,10 @@
 ///   // must give the same values as the two calls)
 ///   void f_and_jacobians(const State& x, const Input& u, State& xdot,
 ///                        StateJacobian& fx, InputJacobian& fu) const;
+///   // optional: h = sum_i a_i d^2 f_i / dz^2, z = (x, u), (nx+nu) x (nx+nu) symmetric
+///   // (the integrators' exact second-order pass, DynamicsHessian::Exact of iLQR)
+///   void hessian_contraction(const State& x, const Input& u, const State& a,
+///                            rtoc::SqMat<S, rtoc::size_add(nx, nu)>& h) const;
 /// };
 /// \endcode
 /// Jacobians are analytic and in ambient coordinates; `rtoc::Rk4` chains them into

@@ -16,6 +16,18 @@
 ///   x+ = x + h/6 (k1 + 2 k2 + 2 k3 + k4)
 ///   F_x = I + h/6 (dk1/dx + 2 dk2/dx + 2 dk3/dx + dk4/dx),  F_u likewise without I
 /// ```
+/// Second order (`hessian`, models with `hessian_contraction`, Euclidean state): the
+/// Hessian of `v' F(x, u)` in z = (x, u) for a fixed weight v, by a reverse sweep over the
+/// recorded stages (second-order adjoint; the stage inputs y_i = x + c_i k_{i-1} are
+/// affine in z and the k's, so only the four evaluations of f carry curvature):
+/// ```
+///   w4 = h/6 v                 w3 = h/3 v + h A4' w4      (w_i = d(v'F)/dk_i)
+///   w2 = h/3 v + h/2 A3' w3    w1 = h/6 v + h/2 A2' w2
+///   Z_i = d(y_i, u)/dz = [I + c_i dk_{i-1}/dx, c_i dk_{i-1}/du; 0, I]  (Z_1 = I)
+///   H = sum_i Z_i' (sum_j w_ij d^2 f_j(y_i, u)) Z_i
+/// ```
+/// with `A_i = df/dx(y_i, u)` and the inner sum the model's `hessian_contraction`.
+///
 /// On a non-Euclidean manifold (the quadrotor's quaternion) the ambient result is
 /// then projected, `x+ <- N(x+)` (q / |q|), and `F_x, F_u <- dN/dx F_x, dN/dx F_u`.
 /// `step_tangent` further maps the Jacobians to tangent coordinates:
@@ -85,6 +97,15 @@ void f_and_jacobians(const Model& m, const X& x, const U& u, X& xdot, A& fx, B& 
   }
 }
 
+template <typename M, typename = void>
+struct has_hessian_contraction : std::false_type {};
+template <typename M>
+struct has_hessian_contraction<
+    M, std::void_t<decltype(std::declval<const M&>().hessian_contraction(
+           std::declval<const typename M::State&>(), std::declval<const typename M::Input&>(),
+           std::declval<const typename M::State&>(),
+           std::declval<SqMat<typename M::Scalar, size_add(M::nx, M::nu)>&>()))>> : std::true_type {};
+
 /// Shared state, public step interface and tangent-space mapping of the explicit
 /// integrators. `Derived::compute(x, u, with_jacobians)` fills `xn_` (and `fx_`,
 /// `fu_` when asked) and returns `finish(with_jacobians)`.
@@ -104,6 +125,14 @@ class IntegratorBase {
   using InputJacobian = typename Model::InputJacobian;  // NX x NU
   using TangentJacobian = Mat<Scalar, NDX, NDX>;
   using TangentInputJacobian = Mat<Scalar, NDX, NU>;
+  static constexpr int NZ = size_add(NX, NU);
+  /// Second derivatives in z = (x, u), (nx + nu) x (nx + nu).
+  using Hessian = SqMat<Scalar, NZ>;
+  /// True when `hessian()` is available: the model provides `hessian_contraction` and
+  /// the state space is Euclidean (on a manifold the retraction adds curvature terms
+  /// that this pass does not model).
+  static constexpr bool has_exact_hessian =
+      has_hessian_contraction<Model>::value && Manifold::is_euclidean;
 
   /// \param[in] model continuous model (copied)
   /// \param[in] dt    step length in seconds (> 0, finite)
@@ -170,6 +199,20 @@ class IntegratorBase {
     return s;
   }
 
+  /// \brief `step_tangent`, also recording in `tape` (from `make_tape()`) what
+  /// `hessian(tape, v, h)` needs later: the stage inputs and their sensitivities. The tape
+  /// is written also when the step fails (then it must not be used).
+  template <typename Tape>
+  Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
+                      TangentInputJacobian& b, Tape& tape) {
+    const Status s = derived().compute(x, u, true, &tape);
+    if (s == Status::Success) {
+      Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
+      x_next = xn_;
+    }
+    return s;
+  }
+
  protected:
   Derived& derived() noexcept { return static_cast<Derived&>(*this); }
 
@@ -205,12 +248,15 @@ class IntegratorBase {
 ///   and `fu = dF/du` (nx x nu);
 /// - `Status step_tangent(x, u, x_next, a, b)` with the tangent-space Jacobians `a`
 ///   (ndx x ndx) and `b` (ndx x nu);
+/// - `Status step_tangent(x, u, x_next, a, b, tape)`, the same recording a `Tape` (from
+///   `make_tape()`) for `void hessian(tape, v, h)`, `h = d^2 (v'F) / d(x, u)^2`
+///   (when `has_exact_hessian`);
 ///
 /// each returning Success or NumericalFailure and writing its outputs only on Success;
 /// accessors `dt()`, `set_dt(dt)`, `model()` (const and mutable), `state_dim()`,
 /// `tangent_dim()`, `input_dim()`; the types `Scalar`, `Manifold`, `State`, `Input`,
-/// `StateJacobian`, `InputJacobian`, `TangentJacobian`, `TangentInputJacobian` and the
-/// sizes `NX`, `NU`, `NDX`.
+/// `StateJacobian`, `InputJacobian`, `TangentJacobian`, `TangentInputJacobian`, `Hessian`,
+/// `Tape` and the sizes `NX`, `NU`, `NDX`, `NZ`.
 /// \tparam Model a type satisfying the model concept (core/dynamics.hpp)
 template <typename Model>
 class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
@@ -225,6 +271,85 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
   using typename Base::StateJacobian;
   using typename Base::TangentInputJacobian;
   using typename Base::TangentJacobian;
+  using typename Base::Hessian;
+
+  /// What `hessian()` needs from a step: the stage inputs y_1..y_4 and u, the state
+  /// Jacobians A_2..A_4 of f at stages 2..4, and the blocks Yx = I + c_i dk_{i-1}/dx,
+  /// Yu = c_i dk_{i-1}/du of Z_2..Z_4 (see the file comment).
+  struct Tape {
+    State y[4];
+    Input u;
+    StateJacobian a[3], yx[3];
+    InputJacobian yu[3];
+  };
+
+  /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
+  Tape make_tape() const {
+    const Index nx = this->nx_, nu = this->nu_;
+    Tape t;
+    for (int i = 0; i < 4; ++i) t.y[i] = State::Zero(nx);
+    t.u = Input::Zero(nu);
+    for (int i = 0; i < 3; ++i) {
+      t.a[i] = StateJacobian::Zero(nx, nx);
+      t.yx[i] = StateJacobian::Zero(nx, nx);
+      t.yu[i] = InputJacobian::Zero(nx, nu);
+    }
+    return t;
+  }
+
+  /// \brief `h = d^2 (v' F) / dz^2` at the step recorded in `tape`, z = (x, u); symmetric up
+  /// to rounding. Needs `has_exact_hessian`.
+  /// \param[in]  tape recorded by a successful `step_tangent(x, u, x_next, a, b, tape)`
+  /// \param[in]  v    weight of the next state (nx)
+  /// \param[out] h    (nx + nu) x (nx + nu)
+  void hessian(const Tape& tape, const State& v, Hessian& h) {
+    static_assert(Base::has_exact_hessian,
+                  "Rk4::hessian needs a Euclidean model with hessian_contraction");
+    constexpr int NX = Base::NX, NU = Base::NU;
+    const Index nx = this->nx_, nu = this->nu_;
+    const Scalar dt = this->dt_;
+    const Model& m = this->model_;
+    const Scalar wv[3] = {dt / 3, dt / 3, dt / 6};  // weights of v in w3, w2, w1
+    const Scalar wy[3] = {dt, dt / 2, dt / 2};       // weights of A_{i+1}' w_{i+1} in them
+    // Three phases, so that the model's scalar writes into m_[i] have left the store
+    // buffer before the products below read them back as vectors (store-forwarding
+    // stalls otherwise): weights w_4..w_1, the four contractions, then Z' M Z by blocks,
+    // Z = [Yx Yu; 0 I] (xx, xu and uu blocks; ux = xu' at the end).
+    w_[3] = (dt / 6) * v;
+    for (int i = 2; i >= 0; --i) {  // w_{i+1} from w_{i+2}
+      yb_.noalias() = tape.a[i].transpose() * w_[i + 1];
+      w_[i] = wv[2 - i] * v + wy[2 - i] * yb_;
+    }
+    for (int i = 0; i < 4; ++i) m.hessian_contraction(tape.y[i], tape.u, w_[i], m_[i]);
+    auto hxx = h.template block<NX, NX>(0, 0, nx, nx);
+    auto hxu = h.template block<NX, NU>(0, nx, nx, nu);
+    auto huu = h.template block<NU, NU>(nx, nx, nu, nu);
+    for (int i = 2; i >= 0; --i) {  // stages 4, 3, 2 (tape index i + 1)
+      const auto mxx = m_[i + 1].template block<NX, NX>(0, 0, nx, nx);
+      const auto mxu = m_[i + 1].template block<NX, NU>(0, nx, nx, nu);
+      const auto muu = m_[i + 1].template block<NU, NU>(nx, nx, nu, nu);
+      const StateJacobian& yx = tape.yx[i];
+      const InputJacobian& yu = tape.yu[i];
+      p_.noalias() = mxx * yx;
+      r_ = mxu;
+      r_.noalias() += mxx * yu;
+      if (i == 2) {
+        hxx.noalias() = yx.transpose() * p_;
+        hxu.noalias() = yx.transpose() * r_;
+        huu = muu;
+      } else {
+        hxx.noalias() += yx.transpose() * p_;
+        hxu.noalias() += yx.transpose() * r_;
+        huu += muu;
+      }
+      huu.noalias() += yu.transpose() * r_;
+      huu.noalias() += mxu.transpose() * yu;
+    }
+    hxx += m_[0].template block<NX, NX>(0, 0, nx, nx);
+    hxu += m_[0].template block<NX, NU>(0, nx, nx, nu);
+    huu += m_[0].template block<NU, NU>(nx, nx, nu, nu);
+    h.template block<NU, NX>(nx, 0, nu, nx) = hxu.transpose();
+  }
 
   /// \param[in] model continuous model (copied); Dynamic sizes taken from it
   /// \param[in] dt    step length (> 0)
@@ -235,7 +360,10 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
         a_(this->nx_, this->nx_),
         b_(this->nx_, this->nu_),
         dkx_{StateJacobian(this->nx_, this->nx_), StateJacobian(this->nx_, this->nx_)},
-        dku_{InputJacobian(this->nx_, this->nu_), InputJacobian(this->nx_, this->nu_)} {
+        dku_{InputJacobian(this->nx_, this->nu_), InputJacobian(this->nx_, this->nu_)},
+        yb_(State::Zero(this->nx_)),
+        p_(StateJacobian::Zero(this->nx_, this->nx_)),
+        r_(InputJacobian::Zero(this->nx_, this->nu_)) {
     xs_.setZero();
     k1_.setZero();
     k2_.setZero();
@@ -247,10 +375,14 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       dkx_[i].setZero();
       dku_[i].setZero();
     }
+    for (int i = 0; i < 4; ++i) {
+      w_[i] = State::Zero(this->nx_);
+      m_[i] = Hessian::Zero(this->nx_ + this->nu_, this->nx_ + this->nu_);
+    }
   }
 
  private:
-  Status compute(const State& x, const Input& u, bool with_jacobians) {
+  Status compute(const State& x, const Input& u, bool with_jacobians, Tape* tape = nullptr) {
     const Scalar h = this->dt_;
     const Model& m = this->model_;
     if (!with_jacobians) {
@@ -271,6 +403,10 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     fx.setIdentity();
     fx += (h / 6) * dkx_[0];
     fu = (h / 6) * dku_[0];
+    if (tape != nullptr) {
+      tape->y[0] = x;
+      tape->u = u;
+    }
     // Stages 2..4: dk_i = A_i (I + c dk_{i-1}) and A_i c dk_{i-1}^u + B_i
     const Scalar c[3] = {h / 2, h / 2, h};
     const Scalar w[3] = {h / 3, h / 3, h / 6};
@@ -280,6 +416,13 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       const int prev = i & 1, cur = prev ^ 1;
       xs_ = x + c[i] * (*kprev[i]);
       detail::f_and_jacobians(m, xs_, u, *k[i], a_, b_);
+      if (tape != nullptr) {
+        tape->y[i + 1] = xs_;
+        tape->a[i] = a_;
+        tape->yx[i] = c[i] * dkx_[prev];
+        tape->yx[i].diagonal().array() += Scalar(1);
+        tape->yu[i] = c[i] * dku_[prev];
+      }
       // dk_cur = A_i + c A_i dk_prev (and B_i + c A_i dk_prev^u)
       detail::jacobian_product(m, a_, dkx_[prev], dkx_[cur]);
       dkx_[cur] *= c[i];
@@ -299,6 +442,12 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
   InputJacobian b_;
   StateJacobian dkx_[2];
   InputJacobian dku_[2];
+  // hessian(): stage weights w_1..w_4, adjoint of a stage input, contracted model
+  // Hessians M_1..M_4, M_xx Yx and M_xu + M_xx Yu
+  State w_[4], yb_;
+  Hessian m_[4];
+  StateJacobian p_;
+  InputJacobian r_;
 };
 
 /// \brief Explicit Euler step `x+ = x + dt f(x, u)`, `F_x = I + dt A`, `F_u = dt B`
@@ -317,12 +466,36 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
   using typename Base::TangentInputJacobian;
   using typename Base::TangentJacobian;
 
+  using typename Base::Hessian;
+
+  /// What `hessian()` needs from a step: the point (x, u).
+  struct Tape {
+    State x;
+    Input u;
+  };
+
+  /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
+  Tape make_tape() const { return Tape{State::Zero(this->nx_), Input::Zero(this->nu_)}; }
+
+  /// \brief `h = d^2 (v' F) / dz^2 = dt sum_j v_j d^2 f_j(x, u) / dz^2` at the recorded step,
+  /// z = (x, u). Needs `has_exact_hessian`.
+  void hessian(const Tape& tape, const State& v, Hessian& h) {
+    static_assert(Base::has_exact_hessian,
+                  "Euler::hessian needs a Euclidean model with hessian_contraction");
+    k_ = this->dt_ * v;
+    this->model_.hessian_contraction(tape.x, tape.u, k_, h);
+  }
+
   /// \param[in] model continuous model (copied); Dynamic sizes taken from it
   /// \param[in] dt    step length (> 0)
   Euler(const Model& model, Scalar dt) : Base(model, dt), k_(this->nx_) { k_.setZero(); }
 
  private:
-  Status compute(const State& x, const Input& u, bool with_jacobians) {
+  Status compute(const State& x, const Input& u, bool with_jacobians, Tape* tape = nullptr) {
+    if (tape != nullptr) {
+      tape->x = x;
+      tape->u = u;
+    }
     if (!with_jacobians) {
       this->model_.f(x, u, k_);
     } else {

@@ -20,6 +20,11 @@
 ///     (q(clamp(x + step search)) - q(x)) / (step sdotg) >= armijo;  step < min_step -> LineSearchFailed
 ///   relative improvement (q_old - q) < min_rel_improve |q_old| -> SmallImprovement (converged)
 /// ```
+/// One variable (n = 1, the cart-pole's force) is solved in closed form, x = clamp(-g/h,
+/// lb, ub) with the same result codes as the iteration above reaches (AllClamped when x0
+/// or the minimiser is clamped, SmallGradient otherwise, NotPositiveDefinite for h <= 0
+/// unless x0 is clamped): the projected Newton step of the first iteration lands there.
+///
 /// The Cholesky factor of the free block of the final iteration is kept: DDP uses
 /// it to compute the feedback gain rows of the free inputs, `K_f = -H_ff^-1 Q_ux,f`.
 /// The factorisation is a hand-written in-place Cholesky on the leading `nf x nf`
@@ -173,6 +178,7 @@ class BoxQp {
       const Scalar xi = std::isfinite(x0.coeff(i)) ? x0.coeff(i) : Scalar(0);
       x_(i) = std::min(ub.coeff(i), std::max(lb.coeff(i), xi));
     }
+    if (n_ == 1) return solve_scalar(h.coeff(0, 0), g.coeff(0), lb.coeff(0), ub.coeff(0));
     Scalar value = objective(h, g, x_);
     Scalar old_value(0);
     BoxQpResult result = BoxQpResult::MaxIterations;
@@ -310,6 +316,47 @@ class BoxQp {
       q += x.coeff(j) * s + g.coeff(j) * x.coeff(j);
     }
     return q;
+  }
+
+  // n = 1 in closed form (see the file comment); x_ holds the projected x0.
+  const BoxQpInfo<Scalar>& solve_scalar(Scalar h, Scalar g, Scalar lb, Scalar ub) {
+    const auto clamped_at = [&](Scalar x) {
+      const Scalar grad = g + h * x;
+      return (x == lb && grad > Scalar(0)) || (x == ub && grad < Scalar(0));
+    };
+    BoxQpResult result;
+    info_.iterations = 1;
+    free_count_ = 1;
+    if (clamped_at(x_(0))) {
+      result = BoxQpResult::AllClamped;
+      free_count_ = 0;
+    } else if (!(h > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(h))) {
+      result = BoxQpResult::NotPositiveDefinite;  // the factorisation's test, factor_free()
+    } else {
+      const Scalar x = std::min(ub, std::max(lb, -g / h));
+      if (!std::isfinite(x)) {
+        result = BoxQpResult::NoDescent;  // -g/h overflowed with an unbounded side
+      } else {
+        chol_(0, 0) = std::sqrt(h);
+        info_.factorizations = 1;
+        x_(0) = x;
+        if (clamped_at(x)) {
+          result = BoxQpResult::AllClamped;
+          free_count_ = 0;
+        } else {
+          result = BoxQpResult::SmallGradient;
+          info_.gradient_norm = std::abs(g + h * x);
+        }
+      }
+    }
+    clamped_(0) = free_count_ == 0;
+    free_(0) = free_count_ == 1;
+    index_(0) = 0;
+    info_.result = result;
+    info_.status = to_status(result);
+    info_.value = (Scalar(0.5) * h * x_(0) + g) * x_(0);
+    info_.free_count = free_count_;
+    return info_;
   }
 
   // In-place Cholesky of H_ff, packed into the leading nf x nf block of chol_ (lower).

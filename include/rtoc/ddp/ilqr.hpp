@@ -3,7 +3,8 @@
 /// \brief `rtoc::IlqrSolver`: Gauss–Newton iLQR with input boxes (box-DDP) and the
 /// feasibility-driven multiple-shooting mode (FDDP), in the tangent space of the
 /// model's state manifold; optionally the full second-order (DDP) backward pass with the
-/// dynamics' curvature from finite differences of the Jacobians.
+/// dynamics' curvature, exact (second-order adjoint through the integrator's stages) or
+/// from finite differences of the Jacobians.
 ///
 /// Papers implemented:
 /// - W. Li, E. Todorov, "Iterative linear quadratic regulator design for nonlinear
@@ -19,7 +20,7 @@
 /// - D. Q. Mayne, "A second-order gradient method for determining optimal trajectories of
 ///   non-linear discrete-time systems", Int. J. Control 3(1), 1966; D. H. Jacobson,
 ///   D. Q. Mayne, "Differential Dynamic Programming", Elsevier 1970 (the second-order
-///   terms V_x' F_zz of the backward pass, DynamicsHessian::FiniteDifference).
+///   terms V_x' F_zz of the backward pass, DynamicsHessian::Exact and FiniteDifference).
 ///
 /// Math-to-code map (tangent coordinates dx; `(+)`, `(-)` the manifold's integrate/difference):
 /// ```
@@ -30,8 +31,11 @@
 ///                 v+   = V_x,k+1 + V_xx,k+1 d_{k+1}
 ///                 Q_x  = l_x + A'v+            Q_u  = l_u + B'v+
 ///                 Q_xx = l_xx + A'V_xx A       Q_uu = l_uu + B'V_xx B     Q_ux = l_ux + B'V_xx A
-///                 DynamicsHessian::FiniteDifference, z = (dx, u), J = [A B]:
-///                 H = d/dz (J' v+) (jacobian_differences(), dynamics_curvature()),
+///                 second order, z = (dx, u), H = d^2 (v+'F) / dz^2 (dynamics_curvature()):
+///                   Exact: the integrator's reverse sweep over the stages recorded by
+///                   linearise() (Rk4::hessian, core/integrator.hpp);
+///                   FiniteDifference: H = d/dz (J' v+), J = [A B], from differences of
+///                   the Jacobians stored by linearise() (jacobian_differences());
 ///                 Q_xx += H_xx, Q_uu += H_uu, Q_ux += H_ux                       (DDP)
 ///                 regularised: Q_uu + lambda I           (RegularizationMode::ControlHessian)
 ///                          or  Q_uu + lambda B'B, Q_ux + lambda B'A  (ValueHessian: V_xx + lambda I)
@@ -63,6 +67,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -89,11 +94,34 @@ enum class DynamicsHessian : int {
   /// the value gradient V_x times the dynamics' curvature is not small at the optimum.
   GaussNewton,
   /// Added: the Hessian of v+'F(x,u) in (dx, u), from forward differences of the
-  /// Jacobians (ndx + nu extra `step_tangent` calls per stage and backward pass); the
+  /// Jacobians (ndx + nu extra `step_tangent` calls per stage and linearisation); the
   /// Newton step of DDP (Mayne 1966, Jacobson & Mayne 1970), quadratic convergence near a
-  /// minimiser where the full Q_uu is positive definite.
+  /// minimiser where the full Q_uu is positive definite. Any model.
   FiniteDifference,
+  /// Added as for FiniteDifference, but exact: the integrator's second-order adjoint
+  /// (`hessian()`, core/integrator.hpp) from the model's `hessian_contraction`, evaluated in
+  /// each backward pass from the stages recorded by the linearisation. Needs
+  /// `Integrator::has_exact_hessian` (a Euclidean model with the hook, e.g. the cart-pole);
+  /// otherwise solve() returns InvalidInput.
+  Exact,
 };
+
+namespace detail {
+template <typename I, typename = void>
+struct integrator_has_exact_hessian : std::false_type {};
+template <typename I>
+struct integrator_has_exact_hessian<I, std::void_t<decltype(I::has_exact_hessian), typename I::Tape>>
+    : std::bool_constant<I::has_exact_hessian> {};
+struct NoTape {};
+template <typename I, bool = integrator_has_exact_hessian<I>::value>
+struct TapeOf {
+  using type = NoTape;
+};
+template <typename I>
+struct TapeOf<I, true> {
+  using type = typename I::Tape;
+};
+}  // namespace detail
 
 /// \brief Settings of IlqrSolver (units: cost units unless stated).
 template <typename Scalar>
@@ -114,7 +142,8 @@ struct IlqrSettings {
   /// increase is accepted (>= 1); Crocoddyl's `th_acceptnegstep` = 2.
   Scalar infeasible_increase = Scalar(2);
   BoxQpSettings<Scalar> box_qp;  ///< settings of the per-stage box QP (Tassa 2014 defaults)
-  /// Gauss–Newton (default, iLQR) or the dynamics' curvature by finite differences (DDP).
+  /// Gauss–Newton (default, iLQR) or the dynamics' curvature, exact or by finite
+  /// differences (DDP).
   DynamicsHessian dynamics_hessian = DynamicsHessian::GaussNewton;
 
   /// \brief Success, or InvalidInput when a field is outside its documented range.
@@ -127,7 +156,8 @@ struct IlqrSettings {
                       alpha_min <= Scalar(1) && armijo > Scalar(0) && armijo < Scalar(1) &&
                       infeasible_increase >= Scalar(1) && std::isfinite(infeasible_increase) &&
                       (dynamics_hessian == DynamicsHessian::GaussNewton ||
-                       dynamics_hessian == DynamicsHessian::FiniteDifference);
+                       dynamics_hessian == DynamicsHessian::FiniteDifference ||
+                       dynamics_hessian == DynamicsHessian::Exact);
     return good ? box_qp.validate() : Status::InvalidInput;
   }
 };
@@ -238,6 +268,10 @@ class IlqrSolver {
     hzz_ = SqMat<Scalar, NZ>::Zero(ndx_ + nu_, ndx_ + nu_);
     if (settings.dynamics_hessian == DynamicsHessian::FiniteDifference)
       djac_.assign(n, JacobianDifferences::Zero(ndx_, (ndx_ + nu_) * (ndx_ + nu_)));
+    if constexpr (kExactHessian) {
+      if (settings.dynamics_hessian == DynamicsHessian::Exact)
+        tapes_.assign(n, problem_.integrator.make_tape());
+    }
   }
 
   /// \brief Solve from a control guess (iLQR / box-DDP): the initial state trajectory
@@ -345,11 +379,15 @@ class IlqrSolver {
   bool check_inputs(const State& x0, const StateTrajectory* xs, const InputTrajectory& us) {
     assert(x0.size() == nx_ && Index(us.size()) == n_ && "IlqrSolver::solve: size mismatch");
     assert((xs == nullptr || Index(xs->size()) == n_ + 1) && "IlqrSolver::solve: size mismatch");
-    // FiniteDifference needs the storage the constructor allocates only when its settings
-    // ask for it; selected later through settings(), it is InvalidInput.
+    // The second-order modes need the storage the constructor allocates only when its
+    // settings ask for them; selected later through settings(), it is InvalidInput (and
+    // Exact always for an integrator without the exact pass).
+    const DynamicsHessian dh = settings_.dynamics_hessian;
     bool good = settings_.validate() == Status::Success && problem_.validate(n_) == Status::Success &&
                 all_finite(x0) &&
-                (settings_.dynamics_hessian == DynamicsHessian::GaussNewton || !djac_.empty());
+                (dh == DynamicsHessian::GaussNewton ||
+                 (dh == DynamicsHessian::FiniteDifference && !djac_.empty()) ||
+                 (dh == DynamicsHessian::Exact && !tapes_.empty()));
     for (std::size_t k = 0; good && k < us.size(); ++k) good = all_finite(us[k]);
     if (xs != nullptr)
       for (std::size_t k = 0; good && k < xs->size(); ++k) good = all_finite((*xs)[k]);
@@ -361,8 +399,9 @@ class IlqrSolver {
     return good;
   }
 
-  bool second_order() const noexcept {
-    return settings_.dynamics_hessian == DynamicsHessian::FiniteDifference;
+  bool second_order() const noexcept { return settings_.dynamics_hessian != DynamicsHessian::GaussNewton; }
+  bool exact_hessian() const noexcept {
+    return kExactHessian && settings_.dynamics_hessian == DynamicsHessian::Exact;
   }
 
   void increase_lambda() {
@@ -486,9 +525,17 @@ class IlqrSolver {
       gap_norm_ = gaps_[0].template lpNorm<Eigen::Infinity>();
     }
     for (Index k = 0; k < n_; ++k) {
-      if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success)
-        return false;
-      if (second_order() && !jacobian_differences(k)) return false;
+      if (exact_hessian()) {
+        if constexpr (kExactHessian) {
+          if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k], tapes_[std::size_t(k)]) !=
+              Status::Success)
+            return false;
+        }
+      } else {
+        if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success)
+          return false;
+        if (second_order() && !jacobian_differences(k)) return false;
+      }
       if (!feasible_) {
         Manifold::difference(xs_[k + 1], xnext_, gaps_[k + 1]);
         gap_norm_ = std::max(gap_norm_, Scalar(gaps_[k + 1].template lpNorm<Eigen::Infinity>()));
@@ -653,10 +700,16 @@ class IlqrSolver {
     return all_finite(dj);
   }
 
+  // hzz_ = d^2 (v+'F) / dz^2 at stage k: exact from the recorded tape, or from the stored
+  // differences; symmetrised.
   void dynamics_curvature(Index k) {
-    const Index nz = ndx_ + nu_;
-    const JacobianDifferences& dj = djac_[std::size_t(k)];
-    for (Index j = 0; j < nz; ++j) hzz_.col(j).noalias() = dj.middleCols(j * nz, nz).transpose() * vplus_;
+    if (exact_hessian()) {
+      if constexpr (kExactHessian) problem_.integrator.hessian(tapes_[std::size_t(k)], vplus_, hzz_);
+    } else {
+      const Index nz = ndx_ + nu_;
+      const JacobianDifferences& dj = djac_[std::size_t(k)];
+      for (Index j = 0; j < nz; ++j) hzz_.col(j).noalias() = dj.middleCols(j * nz, nz).transpose() * vplus_;
+    }
     symmetrize(hzz_);
   }
 
@@ -755,6 +808,9 @@ class IlqrSolver {
   SqMat<Scalar, NZ> hzz_;
   using JacobianDifferences = Eigen::Matrix<Scalar, NDX, Eigen::Dynamic>;  ///< [D_0 ... D_nz-1]
   std::vector<JacobianDifferences> djac_;  ///< per stage; allocated only for FiniteDifference
+  // DynamicsHessian::Exact: the integrator's record of each stage's step (Rk4::Tape)
+  static constexpr bool kExactHessian = detail::integrator_has_exact_hessian<Integrator>::value;
+  std::vector<typename detail::TapeOf<Integrator>::type> tapes_;  ///< allocated only for Exact
   // iteration state
   Scalar cost_ = Scalar(0), dv1_ = Scalar(0), dv2_ = Scalar(0), grad_norm_ = Scalar(0);
   Scalar gap_norm_ = Scalar(0), lambda_ = Scalar(0), delta_ = Scalar(1);

@@ -65,6 +65,44 @@ struct CartPole {
     jacobians_sc(x, u, s, c, fx, fu);
   }
 
+  /// \brief Second derivatives of f contracted with a weight vector:
+  /// `h = sum_i a_i d^2 f_i / dz^2`, z = (x, u) (5 x 5, symmetric; used by the integrators'
+  /// exact second-order pass). Only pdd and thetadd are nonlinear, in (theta, thd, u);
+  /// derivation in docs/models.md.
+  void hessian_contraction(const State& x, const Input& u, const State& a, Mat<S, 5, 5>& h) const noexcept {
+    const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
+    const S s = std::sin(x(1)), c = std::cos(x(1)), w = x(3);
+    const S c2 = c * c - s * s;  // cos(2 theta)
+    const S id = S(1) / (mc + mp * s * s);
+    const S d_t = S(2) * mp * s * c, d_tt = S(2) * mp * c2;  // dD/dtheta, d2D/dtheta2
+    // N1 = u + mp s (l w^2 + g c), q1 = N1 / D = pdd
+    const S n1 = u(0) + mp * s * (l * w * w + g * c);
+    const S n1_t = mp * l * w * w * c + mp * g * c2, n1_w = S(2) * mp * l * w * s;
+    const S n1_tt = -mp * l * w * w * s - S(4) * mp * g * s * c;
+    const S n1_tw = S(2) * mp * l * w * c, n1_ww = S(2) * mp * l * s;
+    // N2 = -u c - mp l w^2 s c - (mc + mp) g s, q2 = N2 / D = l thetadd
+    const S n2 = -u(0) * c - mp * l * w * w * s * c - (mc + mp) * g * s;
+    const S n2_t = u(0) * s - mp * l * w * w * c2 - (mc + mp) * g * c, n2_w = -S(2) * mp * l * w * s * c;
+    const S n2_tt = u(0) * c + S(4) * mp * l * w * w * s * c + (mc + mp) * g * s;
+    const S n2_tw = -S(2) * mp * l * w * c2, n2_ww = -S(2) * mp * l * s * c;
+    // q = N / D:  q_a = (N_a - q D_a) / D,  q_ab = (N_ab - q_a D_b - q_b D_a - q D_ab) / D,
+    // D depends on theta only; N is linear in u with N1_u = 1, N2_u = -c.
+    const S q1 = n1 * id, q2 = n2 * id;
+    const S q1_t = (n1_t - q1 * d_t) * id, q2_t = (n2_t - q2 * d_t) * id;
+    const S q1_w = n1_w * id, q2_w = n2_w * id;
+    const S q1_u = id, q2_u = -c * id;
+    const S b1 = a(2), b2 = a(3) / l;  // weights of q1 and q2
+    const S h_tt = b1 * (n1_tt - S(2) * q1_t * d_t - q1 * d_tt) + b2 * (n2_tt - S(2) * q2_t * d_t - q2 * d_tt);
+    const S h_tw = b1 * (n1_tw - q1_w * d_t) + b2 * (n2_tw - q2_w * d_t);
+    const S h_tu = b1 * (-q1_u * d_t) + b2 * (s - q2_u * d_t);
+    const S h_ww = b1 * n1_ww + b2 * n2_ww;
+    h.setZero();
+    h(1, 1) = h_tt * id;
+    h(1, 3) = h(3, 1) = h_tw * id;
+    h(1, 4) = h(4, 1) = h_tu * id;
+    h(3, 3) = h_ww * id;
+  }
+
   /// \brief Total mechanical energy (conserved for u = 0), potential zero at the hinge.
   S energy(const State& x) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;

@@ -51,6 +51,12 @@ struct DoubleIntegrator {
     fu.bottomRows(d_).setIdentity();
   }
 
+  /// \brief `h = sum_i a_i d^2 f_i / dz^2 = 0` (3d x 3d): the model is linear.
+  void hessian_contraction(const State&, const Input&, const State&,
+                           SqMat<S, size_add(nx, nu)>& h) const noexcept {
+    h.setZero(3 * d_, 3 * d_);
+  }
+
  private:
   Index d_;
 };
