@@ -1,5 +1,5 @@
-// Model evaluation and RK4 step (+ sensitivities) for the cart-pole and quadrotor,
-// and fixed vs Dynamic sizes on the double integrator.
+// Model evaluation and RK4 step (+ sensitivities, + the exact second-order pass) for the
+// cart-pole and quadrotor, and fixed vs Dynamic sizes on the double integrator.
 #include <benchmark/benchmark.h>
 
 #include <rtoc/rtoc.hpp>
@@ -82,6 +82,30 @@ void run_step_tangent(benchmark::State& st, const Model& m, typename Model::Stat
   }
 }
 
+// The exact second-order pass: the step recording its tape, and hessian(tape, v, H).
+template <class Model>
+void run_step_taped(benchmark::State& st, const Model& m, typename Model::State x, typename Model::Input u,
+                    bool hessian) {
+  using I = rtoc::Rk4<Model>;
+  I rk4(m, 0.02);
+  typename I::Tape tape = rk4.make_tape();
+  typename Model::State xn(x.size());
+  typename I::TangentJacobian a(rk4.tangent_dim(), rk4.tangent_dim());
+  typename I::TangentInputJacobian b(rk4.tangent_dim(), u.size());
+  typename I::Hessian h(x.size() + u.size(), x.size() + u.size());
+  if (rk4.step_tangent(x, u, xn, a, b, tape) != rtoc::Status::Success) st.SkipWithError("step failed");
+  const typename Model::State v = xn;  // an arbitrary weight
+  for (auto _ : st) {
+    if (hessian) {
+      rk4.hessian(tape, v, h);
+      benchmark::DoNotOptimize(h.data());
+    } else {
+      benchmark::DoNotOptimize(rk4.step_tangent(x, u, xn, a, b, tape));
+    }
+    benchmark::ClobberMemory();
+  }
+}
+
 void BM_CartPole_f(benchmark::State& st) { run_f(st, CartPole{}, cartpole_state(), CartPole::Input(1.0)); }
 void BM_CartPole_jacobians(benchmark::State& st) {
   run_jac(st, CartPole{}, cartpole_state(), CartPole::Input(1.0));
@@ -91,6 +115,12 @@ void BM_CartPole_rk4_step(benchmark::State& st) {
 }
 void BM_CartPole_rk4_step_jacobians(benchmark::State& st) {
   run_step_tangent(st, CartPole{}, cartpole_state(), CartPole::Input(1.0));
+}
+void BM_CartPole_rk4_step_jacobians_taped(benchmark::State& st) {
+  run_step_taped(st, CartPole{}, cartpole_state(), CartPole::Input(1.0), false);
+}
+void BM_CartPole_rk4_hessian(benchmark::State& st) {
+  run_step_taped(st, CartPole{}, cartpole_state(), CartPole::Input(1.0), true);
 }
 void BM_Quadrotor_f(benchmark::State& st) {
   Quad q;
@@ -129,6 +159,8 @@ BENCHMARK(BM_CartPole_f);
 BENCHMARK(BM_CartPole_jacobians);
 BENCHMARK(BM_CartPole_rk4_step);
 BENCHMARK(BM_CartPole_rk4_step_jacobians);
+BENCHMARK(BM_CartPole_rk4_step_jacobians_taped);
+BENCHMARK(BM_CartPole_rk4_hessian);
 BENCHMARK(BM_Quadrotor_f);
 BENCHMARK(BM_Quadrotor_jacobians);
 BENCHMARK(BM_Quadrotor_rk4_step);

@@ -7,7 +7,8 @@
 // Q, R, Qf (diagonal or M'M), references (constant or time-varying), the input box,
 // x0 and the control guess; then a second solve on the same solver: FDDP from a state
 // guess, or a warm start from the last solution after a new x0 / reference. The last byte
-// selects the second-order (DynamicsHessian::FiniteDifference) backward pass for 1 in 4.
+// selects the second-order backward pass (DynamicsHessian::FiniteDifference, Exact) for 1 in
+// 4 each.
 //
 // Invariants after every solve:
 //   - the status is one of those solve() documents; iterations <= max_iterations;
@@ -171,9 +172,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (in.flag(20)) st.alpha_min = in.nice(1e-3, 1);
   if (in.flag(3)) st.tolerance = in.number(0, 1e-6);
   if (in.flag(3)) st.armijo = in.number(0, 1);
-  // The second-order backward pass for one input in four, chosen by the last byte so that
-  // the decoding of everything else (and of the committed corpus) stays as it was.
+  // The second-order backward pass for one input in four each (differences, exact), chosen
+  // by the last byte so that the decoding of everything else (and of the committed corpus)
+  // stays as it was.
   if (size > 0 && (data[size - 1] & 3) == 3) st.dynamics_hessian = rtoc::DynamicsHessian::FiniteDifference;
+  if (size > 0 && (data[size - 1] & 3) == 2) st.dynamics_hessian = rtoc::DynamicsHessian::Exact;
   Decoder d{in, in.flag(25)};
 
   Mat4 q, qf;

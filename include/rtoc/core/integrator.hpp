@@ -277,10 +277,11 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
   /// Jacobians A_2..A_4 of f at stages 2..4, and the blocks Yx = I + c_i dk_{i-1}/dx,
   /// Yu = c_i dk_{i-1}/du of Z_2..Z_4 (see the file comment).
   struct Tape {
-    State y[4];
-    Input u;
-    StateJacobian a[3], yx[3];
-    InputJacobian yu[3];
+    State y[4];          ///< stage inputs y_1 = x, y_2, y_3, y_4
+    Input u;             ///< input of the step
+    StateJacobian a[3];  ///< df/dx at stages 2, 3, 4
+    StateJacobian yx[3]; ///< dy_i/dx = I + c_i dk_{i-1}/dx, stages 2, 3, 4
+    InputJacobian yu[3]; ///< dy_i/du = c_i dk_{i-1}/du, stages 2, 3, 4
   };
 
   /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
@@ -297,12 +298,12 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     return t;
   }
 
-  /// \brief `h = d^2 (v' F) / dz^2` at the step recorded in `tape`, z = (x, u); symmetric up
+  /// \brief `h = d^2 (v' F) / dz^2` at the step recorded in `rec`, z = (x, u); symmetric up
   /// to rounding. Needs `has_exact_hessian`.
-  /// \param[in]  tape recorded by a successful `step_tangent(x, u, x_next, a, b, tape)`
+  /// \param[in]  rec  tape of a successful step_tangent call with a tape
   /// \param[in]  v    weight of the next state (nx)
   /// \param[out] h    (nx + nu) x (nx + nu)
-  void hessian(const Tape& tape, const State& v, Hessian& h) {
+  void hessian(const Tape& rec, const State& v, Hessian& h) {
     static_assert(Base::has_exact_hessian,
                   "Rk4::hessian needs a Euclidean model with hessian_contraction");
     constexpr int NX = Base::NX, NU = Base::NU;
@@ -317,10 +318,10 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     // Z = [Yx Yu; 0 I] (xx, xu and uu blocks; ux = xu' at the end).
     w_[3] = (dt / 6) * v;
     for (int i = 2; i >= 0; --i) {  // w_{i+1} from w_{i+2}
-      yb_.noalias() = tape.a[i].transpose() * w_[i + 1];
+      yb_.noalias() = rec.a[i].transpose() * w_[i + 1];
       w_[i] = wv[2 - i] * v + wy[2 - i] * yb_;
     }
-    for (int i = 0; i < 4; ++i) m.hessian_contraction(tape.y[i], tape.u, w_[i], m_[i]);
+    for (int i = 0; i < 4; ++i) m.hessian_contraction(rec.y[i], rec.u, w_[i], m_[i]);
     auto hxx = h.template block<NX, NX>(0, 0, nx, nx);
     auto hxu = h.template block<NX, NU>(0, nx, nx, nu);
     auto huu = h.template block<NU, NU>(nx, nx, nu, nu);
@@ -328,8 +329,8 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       const auto mxx = m_[i + 1].template block<NX, NX>(0, 0, nx, nx);
       const auto mxu = m_[i + 1].template block<NX, NU>(0, nx, nx, nu);
       const auto muu = m_[i + 1].template block<NU, NU>(nx, nx, nu, nu);
-      const StateJacobian& yx = tape.yx[i];
-      const InputJacobian& yu = tape.yu[i];
+      const StateJacobian& yx = rec.yx[i];
+      const InputJacobian& yu = rec.yu[i];
       p_.noalias() = mxx * yx;
       r_ = mxu;
       r_.noalias() += mxx * yu;
@@ -470,8 +471,8 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
 
   /// What `hessian()` needs from a step: the point (x, u).
   struct Tape {
-    State x;
-    Input u;
+    State x;  ///< state of the step
+    Input u;  ///< input of the step
   };
 
   /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
@@ -479,11 +480,14 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
 
   /// \brief `h = d^2 (v' F) / dz^2 = dt sum_j v_j d^2 f_j(x, u) / dz^2` at the recorded step,
   /// z = (x, u). Needs `has_exact_hessian`.
-  void hessian(const Tape& tape, const State& v, Hessian& h) {
+  /// \param[in]  rec  tape of a successful step_tangent call with a tape
+  /// \param[in]  v    weight of the next state (nx)
+  /// \param[out] h    (nx + nu) x (nx + nu)
+  void hessian(const Tape& rec, const State& v, Hessian& h) {
     static_assert(Base::has_exact_hessian,
                   "Euler::hessian needs a Euclidean model with hessian_contraction");
     k_ = this->dt_ * v;
-    this->model_.hessian_contraction(tape.x, tape.u, k_, h);
+    this->model_.hessian_contraction(rec.x, rec.u, k_, h);
   }
 
   /// \param[in] model continuous model (copied); Dynamic sizes taken from it

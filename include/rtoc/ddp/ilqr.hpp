@@ -562,10 +562,10 @@ class IlqrSolver {
     } else {
       // Gauss–Newton: the second-order term of the retraction is not included.
       Manifold::tangent_map(x, t_);
-      lx.noalias() = t_.transpose() * lx_amb_;
-      tmp_xd_.noalias() = lxx_amb_ * t_;
-      lxx.noalias() = t_.transpose() * tmp_xd_;
-      if (lux != nullptr) lux->noalias() = lux_amb_ * t_;
+      mul(lx, t_.transpose(), lx_amb_);
+      mul(tmp_xd_, lxx_amb_, t_);
+      mul(lxx, t_.transpose(), tmp_xd_);
+      if (lux != nullptr) mul(*lux, lux_amb_, t_);
     }
   }
 
@@ -587,14 +587,14 @@ class IlqrSolver {
       qx_.noalias() += a.transpose() * vplus_;
       qu_ = lu_[k];
       qu_.noalias() += b.transpose() * vplus_;
-      va_.noalias() = vxx * a;
-      vb_.noalias() = vxx * b;
+      mul(va_, vxx, a);
+      mul(vb_, vxx, b);
       qxx_ = lxx_[k];
-      qxx_.noalias() += a.transpose() * va_;
+      mul_add(qxx_, a.transpose(), va_);
       quu_ = luu_[k];
-      quu_.noalias() += b.transpose() * vb_;
+      mul_add(quu_, b.transpose(), vb_);
       qux_ = lux_[k];
-      qux_.noalias() += b.transpose() * va_;
+      mul_add(qux_, b.transpose(), va_);
       if (second_order()) {
         dynamics_curvature(k);
         qxx_ += hzz_.topLeftCorner(ndx_, ndx_);
@@ -656,10 +656,10 @@ class IlqrSolver {
       vx.noalias() += kb.transpose() * du_;
       vx.noalias() += qux_.transpose() * kf;
       TangentMat& v2 = vxx_[k];
-      tmp_dd_.noalias() = kb.transpose() * qux_;
+      mul(tmp_dd_, kb.transpose(), qux_);
       v2 = qxx_ + tmp_dd_ + tmp_dd_.transpose();
-      qux_r_.noalias() = quu_ * kb;  // reuse as Q_uu K
-      v2.noalias() += kb.transpose() * qux_r_;
+      mul(qux_r_, quu_, kb);  // reuse as Q_uu K
+      mul_add(v2, kb.transpose(), qux_r_);
       symmetrize(v2);
       dv1_ += kf.dot(qu_);
       dv2_ += Scalar(0.5) * kf.dot(quk_);
