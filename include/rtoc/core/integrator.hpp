@@ -46,6 +46,7 @@
 
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/dynamics.hpp"
+#include "rtoc/core/linalg.hpp"
 #include "rtoc/core/manifold.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
@@ -71,7 +72,7 @@ void jacobian_product(const Model&, const A& fx, const X& m, X& out) {
   if constexpr (has_jacobian_product<Model, A, X>::value) {
     Model::jacobian_product(fx, m, out);
   } else {
-    out.noalias() = fx * m;
+    mul(out, fx, m);  // coefficient-based below 16 x 16 (Eigen's blocked GEMM costs more there)
   }
 }
 
@@ -425,13 +426,12 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
         tape->yu[i] = c[i] * dku_[prev];
       }
       // dk_cur = A_i + c A_i dk_prev (and B_i + c A_i dk_prev^u)
+      // (one pass per matrix for the scaling, the addition and the accumulation into F)
       detail::jacobian_product(m, a_, dkx_[prev], dkx_[cur]);
-      dkx_[cur] *= c[i];
-      dkx_[cur] += a_;
-      detail::jacobian_product(m, a_, dku_[prev], dku_[cur]);
-      dku_[cur] *= c[i];
-      dku_[cur] += b_;
+      dkx_[cur] = a_ + c[i] * dkx_[cur];
       fx += w[i] * dkx_[cur];
+      detail::jacobian_product(m, a_, dku_[prev], dku_[cur]);
+      dku_[cur] = b_ + c[i] * dku_[cur];
       fu += w[i] * dku_[cur];
     }
     this->xn_ = x + (h / 6) * (k1_ + Scalar(2) * k2_ + Scalar(2) * k3_ + k4_);

@@ -257,7 +257,6 @@ class IlqrSolver {
     vx_.assign(n1, zt); vxx_.assign(n1, zt2);
     x0_ = zx; xnext_ = zx;
     lx_amb_ = zx; lxx_amb_ = SqMat<Scalar, NX>::Zero(nx_, nx_); lux_amb_ = Mat<Scalar, NU, NX>::Zero(nu_, nx_);
-    t_ = Mat<Scalar, NX, NDX>::Zero(nx_, ndx_); tmp_xd_ = Mat<Scalar, NX, NDX>::Zero(nx_, ndx_);
     vplus_ = zt; qx_ = zt; dx_ = zt; dxn_ = zt;
     va_ = zt2; qxx_ = zt2; tmp_dd_ = zt2;
     vb_ = zb;
@@ -561,11 +560,10 @@ class IlqrSolver {
       if (lux != nullptr) *lux = lux_amb_;
     } else {
       // Gauss–Newton: the second-order term of the retraction is not included.
-      Manifold::tangent_map(x, t_);
-      mul(lx, t_.transpose(), lx_amb_);
-      mul(tmp_xd_, lxx_amb_, t_);
-      mul(lxx, t_.transpose(), tmp_xd_);
-      if (lux != nullptr) mul(*lux, lux_amb_, t_);
+      // T' l_xx T, T' l_x and l_ux T by the manifold's blockwise products (T is the
+      // identity but on the quaternion rows).
+      Manifold::tangent_hessian(x, lxx_amb_, lx_amb_, lxx, lx);
+      if (lux != nullptr) Manifold::tangent_columns(x, lux_amb_, *lux);
     }
   }
 
@@ -790,7 +788,6 @@ class IlqrSolver {
   State x0_, xnext_, lx_amb_;
   SqMat<Scalar, NX> lxx_amb_;
   Mat<Scalar, NU, NX> lux_amb_;
-  Mat<Scalar, NX, NDX> t_, tmp_xd_;
   Tangent vplus_, qx_, dx_, dxn_;
   TangentMat va_, qxx_, tmp_dd_;
   TangentInputMat vb_;
