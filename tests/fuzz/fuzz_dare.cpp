@@ -175,8 +175,13 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
   // to the smallest subnormal, i.e. sigma * 2^-1074 unscaled (plus DBL_MIN for the check's
   // own products).
   const double sigma = std::max({max_abs(d.q), max_abs(d.r), max_abs(d.s)});
+  // P is returned unscaled (sigma P_scaled): its entries below DBL_MIN are rounded to
+  // multiples of 2^-1074, an absolute error dP that this check's own B'PB and B'PA amplify
+  // by |B|'|dP||B| and |B|'|dP||A| (seen: Q = R = DBL_MIN, |B| = 9e61, residual 1.3e-262).
+  const double dp = std::numeric_limits<double>::denorm_min() * double(n);
+  const double sub_p = dp * max_abs(bb) * double(n) * (max_abs(bb) * max_abs(k) * double(m) + max_abs(ab));
   const double sub = 8 * sigma * std::numeric_limits<double>::denorm_min() * (1 + max_abs(k) * double(m)) +
-                     std::numeric_limits<double>::min();
+                     std::numeric_limits<double>::min() + sub_p;
   // Normwise, not entry by entry: a Cholesky solve is backward stable in norm, and an
   // entry of (R + B'PB)K - G whose own |H||K| + |G| is tiny (H with entries from 1e-3 down
   // to exact zeros, A with a 1e-203 coupling) still carries rounding at the scale of the
@@ -223,6 +228,10 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
         const Eigen::VectorXd x = kr.fullPivLu().solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), n * n));
         const double g = x.norm();
         if (std::isfinite(g)) lyap = std::max(lyap, g);
+      } else {
+        // K'K overflows (seen: R = 3e-308 with S = -5e-79, K = S'/R = -1.6e229): the
+        // allowance delta |X| is unbounded, so nothing is claimed about lambda_min(P).
+        lyap = std::numeric_limits<double>::infinity();
       }
     }
     // The weights themselves are only PSD to psd_tolerance * sigma (the solver's test).
@@ -237,8 +246,9 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
     }
     const double ptol =
         (1e-9 + 1e3 * res.residual * lyap) * lmax + st.psd_tolerance * sigma * lyap + elim;
-    FUZZ_CHECK(lmin >= -ptol, "P not PSD: lambda_min = %.3e < -%.3e (residual %.3e, rho %.6f)", lmin, ptol,
-               res.residual, res.spectral_radius);
+    if (std::isfinite(lyap))
+      FUZZ_CHECK(lmin >= -ptol, "P not PSD: lambda_min = %.3e < -%.3e (residual %.3e, rho %.6f)", lmin, ptol,
+                 res.residual, res.spectral_radius);
   }
   if (st.verify_stability) {
     FUZZ_CHECK(res.spectral_radius < 1, "spectral radius %.17g >= 1", res.spectral_radius);

@@ -108,8 +108,9 @@ struct has_hessian_contraction<
            std::declval<SqMat<typename M::Scalar, size_add(M::nx, M::nu)>&>()))>> : std::true_type {};
 
 /// Shared state, public step interface and tangent-space mapping of the explicit
-/// integrators. `Derived::compute(x, u, with_jacobians)` fills `xn_` (and `fx_`,
-/// `fu_` when asked) and returns `finish(with_jacobians)`.
+/// integrators. `Derived::compute(x, u, with_jacobians, tape)` fills `xn_` (and `fx_`,
+/// `fu_` when asked, and the derived class's `Tape` when `tape` is not null) and returns
+/// `finish(with_jacobians)`.
 template <typename Model, typename Derived>
 class IntegratorBase {
   static_assert(is_model_v<Model>, "rtoc integrators need a type satisfying the model concept");
