@@ -193,12 +193,7 @@ class IntegratorBase {
   /// `F(x ⊕ dx, u + du) ⊖ F(x, u) = a dx + b du + O(|dx|^2 + |du|^2)`.
   Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
                       TangentInputJacobian& b) {
-    const Status s = derived().compute(x, u, true);
-    if (s == Status::Success) {
-      Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
-      x_next = xn_;
-    }
-    return s;
+    return tangent_step(x, u, x_next, a, b, static_cast<typename Derived::Tape*>(nullptr));
   }
 
   /// \brief `step_tangent`, also recording in `tape` (from `make_tape()`) what
@@ -207,16 +202,22 @@ class IntegratorBase {
   template <typename Tape>
   Status step_tangent(const State& x, const Input& u, State& x_next, TangentJacobian& a,
                       TangentInputJacobian& b, Tape& tape) {
-    const Status s = derived().compute(x, u, true, &tape);
+    return tangent_step(x, u, x_next, a, b, &tape);
+  }
+
+ protected:
+  Derived& derived() noexcept { return static_cast<Derived&>(*this); }
+
+  template <typename Tape>
+  Status tangent_step(const State& x, const Input& u, State& x_next, TangentJacobian& a,
+                      TangentInputJacobian& b, Tape* tape) {
+    const Status s = derived().compute(x, u, true, tape);
     if (s == Status::Success) {
       Manifold::template tangent_jacobians<NU>(x, xn_, fx_, fu_, a, b);
       x_next = xn_;
     }
     return s;
   }
-
- protected:
-  Derived& derived() noexcept { return static_cast<Derived&>(*this); }
 
   /// Project the ambient result onto the manifold and chain dN/dx into fx_, fu_.
   Status finish(bool with_jacobians) {
@@ -327,6 +328,9 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     auto hxx = h.template block<NX, NX>(0, 0, nx, nx);
     auto hxu = h.template block<NX, NU>(0, nx, nx, nu);
     auto huu = h.template block<NU, NU>(nx, nx, nu, nu);
+    hxx = m_[0].template block<NX, NX>(0, 0, nx, nx);  // stage 1: Z_1 = I
+    hxu = m_[0].template block<NX, NU>(0, nx, nx, nu);
+    huu = m_[0].template block<NU, NU>(nx, nx, nu, nu);
     for (int i = 2; i >= 0; --i) {  // stages 4, 3, 2 (tape index i + 1)
       const auto mxx = m_[i + 1].template block<NX, NX>(0, 0, nx, nx);
       const auto mxu = m_[i + 1].template block<NX, NU>(0, nx, nx, nu);
@@ -336,21 +340,12 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       p_.noalias() = mxx * yx;
       r_ = mxu;
       r_.noalias() += mxx * yu;
-      if (i == 2) {
-        hxx.noalias() = yx.transpose() * p_;
-        hxu.noalias() = yx.transpose() * r_;
-        huu = muu;
-      } else {
-        hxx.noalias() += yx.transpose() * p_;
-        hxu.noalias() += yx.transpose() * r_;
-        huu += muu;
-      }
+      hxx.noalias() += yx.transpose() * p_;
+      hxu.noalias() += yx.transpose() * r_;
+      huu += muu;
       huu.noalias() += yu.transpose() * r_;
       huu.noalias() += mxu.transpose() * yu;
     }
-    hxx += m_[0].template block<NX, NX>(0, 0, nx, nx);
-    hxu += m_[0].template block<NX, NU>(0, nx, nx, nu);
-    huu += m_[0].template block<NU, NU>(nx, nx, nu, nu);
     h.template block<NU, NX>(nx, 0, nu, nx) = hxu.transpose();
   }
 

@@ -524,17 +524,7 @@ class IlqrSolver {
       gap_norm_ = gaps_[0].template lpNorm<Eigen::Infinity>();
     }
     for (Index k = 0; k < n_; ++k) {
-      if (exact_hessian()) {
-        if constexpr (kExactHessian) {
-          if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k], tapes_[std::size_t(k)]) !=
-              Status::Success)
-            return false;
-        }
-      } else {
-        if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success)
-          return false;
-        if (second_order() && !jacobian_differences(k)) return false;
-      }
+      if (!linearize_dynamics(k)) return false;
       if (!feasible_) {
         Manifold::difference(xs_[k + 1], xnext_, gaps_[k + 1]);
         gap_norm_ = std::max(gap_norm_, Scalar(gaps_[k + 1].template lpNorm<Eigen::Infinity>()));
@@ -550,6 +540,18 @@ class IlqrSolver {
     for (Index k = 0; k <= n_; ++k)
       if (!all_finite(lx_[k]) || !all_finite(lxx_[k])) return false;
     return true;
+  }
+
+  // F(x_k, u_k) into xnext_, A_k, B_k, and what the second-order mode needs later: the
+  // integrator's tape (Exact) or the Jacobian differences (FiniteDifference).
+  bool linearize_dynamics(Index k) {
+    if constexpr (kExactHessian) {
+      if (exact_hessian())
+        return problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k], tapes_[std::size_t(k)]) ==
+               Status::Success;
+    }
+    if (problem_.integrator.step_tangent(xs_[k], us_[k], xnext_, a_[k], b_[k]) != Status::Success) return false;
+    return settings_.dynamics_hessian != DynamicsHessian::FiniteDifference || jacobian_differences(k);
   }
 
   void to_tangent(const State& x, Tangent& lx, TangentMat& lxx, GainMat* lux) {

@@ -73,23 +73,20 @@ struct CartPole {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
     const S s = std::sin(x(1)), c = std::cos(x(1)), w = x(3);
     const S c2 = c * c - s * s;  // cos(2 theta)
-    const S id = S(1) / (mc + mp * s * s);
-    const S d_t = S(2) * mp * s * c, d_tt = S(2) * mp * c2;  // dD/dtheta, d2D/dtheta2
-    // N1 = u + mp s (l w^2 + g c), q1 = N1 / D = pdd
-    const S n1 = u(0) + mp * s * (l * w * w + g * c);
-    const S n1_t = mp * l * w * w * c + mp * g * c2, n1_w = S(2) * mp * l * w * s;
+    const Terms t = terms(x, u, s, c);
+    const S id = S(1) / t.d, d_tt = S(2) * mp * c2;  // d2D/dtheta2
+    // second derivatives of N1 = u + mp s (l w^2 + g c) and N2 = -u c - mp l w^2 s c - (mc + mp) g s
     const S n1_tt = -mp * l * w * w * s - S(4) * mp * g * s * c;
     const S n1_tw = S(2) * mp * l * w * c, n1_ww = S(2) * mp * l * s;
-    // N2 = -u c - mp l w^2 s c - (mc + mp) g s, q2 = N2 / D = l thetadd
-    const S n2 = -u(0) * c - mp * l * w * w * s * c - (mc + mp) * g * s;
-    const S n2_t = u(0) * s - mp * l * w * w * c2 - (mc + mp) * g * c, n2_w = -S(2) * mp * l * w * s * c;
     const S n2_tt = u(0) * c + S(4) * mp * l * w * w * s * c + (mc + mp) * g * s;
     const S n2_tw = -S(2) * mp * l * w * c2, n2_ww = -S(2) * mp * l * s * c;
-    // q = N / D:  q_a = (N_a - q D_a) / D,  q_ab = (N_ab - q_a D_b - q_b D_a - q D_ab) / D,
-    // D depends on theta only; N is linear in u with N1_u = 1, N2_u = -c.
-    const S q1 = n1 * id, q2 = n2 * id;
-    const S q1_t = (n1_t - q1 * d_t) * id, q2_t = (n2_t - q2 * d_t) * id;
-    const S q1_w = n1_w * id, q2_w = n2_w * id;
+    // q = N / D (q1 = pdd, q2 = l thetadd):  q_a = (N_a - q D_a) / D,
+    // q_ab = (N_ab - q_a D_b - q_b D_a - q D_ab) / D; D depends on theta only; N is linear
+    // in u with N1_u = 1, N2_u = -c.
+    const S d_t = t.dd;
+    const S q1 = t.n1 * id, q2 = t.n2 * id;
+    const S q1_t = (t.n1_th - q1 * d_t) * id, q2_t = (t.n2_th - q2 * d_t) * id;
+    const S q1_w = t.n1_thd * id, q2_w = t.n2_thd * id;
     const S q1_u = id, q2_u = -c * id;
     const S b1 = a(2), b2 = a(3) / l;  // weights of q1 and q2
     const S h_tt = b1 * (n1_tt - S(2) * q1_t * d_t - q1 * d_tt) + b2 * (n2_tt - S(2) * q2_t * d_t - q2 * d_tt);
@@ -122,17 +119,31 @@ struct CartPole {
     xdot(3) = (-u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s) / (l * d);
   }
 
-  void jacobians_sc(const State& x, const Input& u, S s, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
+  // D, dD/dtheta and the numerators N1, N2 with their first derivatives (file comment),
+  // shared by jacobians_sc and hessian_contraction.
+  struct Terms {
+    S d, dd, n1, n1_th, n1_thd, n2, n2_th, n2_thd;
+  };
+  Terms terms(const State& x, const Input& u, S s, S c) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
     const S thd = x(3);
-    const S d = mc + mp * s * s;
-    const S dd = S(2) * mp * s * c;  // dD/dtheta
-    const S n1 = u(0) + mp * s * (l * thd * thd + g * c);
-    const S n1_th = mp * l * c * thd * thd + mp * g * (c * c - s * s);
-    const S n1_thd = S(2) * mp * l * s * thd;
-    const S n2 = -u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s;
-    const S n2_th = u(0) * s - mp * l * thd * thd * (c * c - s * s) - (mc + mp) * g * c;
-    const S n2_thd = -S(2) * mp * l * thd * s * c;
+    Terms t;
+    t.d = mc + mp * s * s;
+    t.dd = S(2) * mp * s * c;
+    t.n1 = u(0) + mp * s * (l * thd * thd + g * c);
+    t.n1_th = mp * l * c * thd * thd + mp * g * (c * c - s * s);
+    t.n1_thd = S(2) * mp * l * s * thd;
+    t.n2 = -u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s;
+    t.n2_th = u(0) * s - mp * l * thd * thd * (c * c - s * s) - (mc + mp) * g * c;
+    t.n2_thd = -S(2) * mp * l * thd * s * c;
+    return t;
+  }
+
+  void jacobians_sc(const State& x, const Input& u, S s, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
+    const S l = pole_length;
+    const Terms t = terms(x, u, s, c);
+    const S d = t.d, dd = t.dd, n1 = t.n1, n1_th = t.n1_th, n1_thd = t.n1_thd;
+    const S n2 = t.n2, n2_th = t.n2_th, n2_thd = t.n2_thd;
     fx.setZero();
     fx(0, 2) = S(1);
     fx(1, 3) = S(1);
