@@ -883,6 +883,57 @@ TEST(DenseQpAdversarial, TinyHessianAndHugeRowGiveTheTinyMultiplierOfTheActiveRo
   }
 }
 
+TEST(DenseQpAdversarial, BoundsThatLookParallelInTheNearlySingularHessiansMetricAreNotInfeasible) {
+  // H = V diag(1, 1e-14) V', V the 45-degree rotation, g = (1, 1), box [0, 1]^2. g + H z > 0
+  // on the whole box, so the optimum is z = 0 with both lower bounds active and box
+  // multipliers w = -(g + H 0) = (-1, -1). In the
+  // metric of H^{-1} that the dependence test uses, e1 and e2 are both nearly the
+  // eigenvector of 1e-14: once e1 is active, e2's part outside its span is sqrt(1e-14 / 1)
+  // = 1e-7 of its length. A dependency_tolerance of 1e-6 or 1e-3 (valid settings) calls e2
+  // dependent with a non-positive dual direction, GI's infeasibility proof; the box is
+  // feasible, and in R^n e2 is orthogonal to e1. Regression of fuzz_dense_qp (6 variables,
+  // eigenvalues of H 1e-24..4e-7, tolerance 4.2e-7: Infeasible for a box-only problem):
+  // now NumericalFailure with the previous solution kept bit for bit. The default
+  // tolerance (2.2e-12) separates them and solves it exactly. A row that truly contradicts
+  // a bound (z1 >= 2 with z1 <= 1, z2 free: normals e1 and -e1) is still Infeasible.
+  const double r = std::sqrt(0.5);
+  MatX v(2, 2);
+  v << r, -r, r, r;
+  MatX h = v * Eigen::Vector2d(1, 1e-14).asDiagonal() * v.transpose();
+  h = (0.5 * (h + h.transpose())).eval();
+  const VecX g = VecX::Constant(2, 1.0), zlb = VecX::Zero(2), zub = VecX::Ones(2);
+  const MatX none(0, 2);
+  const VecX nb(0);
+  {
+    Dqp qp({}, 2, 0);
+    ASSERT_EQ(qp.solve(h, g, none, nb, nb, zlb, zub).status, Status::Success);
+    EXPECT_EQ(qp.solution()(0), 0.0);
+    EXPECT_EQ(qp.solution()(1), 0.0);
+    // The multipliers come from triangular solves with R, R'R = N'H^{-1}N of condition
+    // 1e14: eps kappa(R) = 1e7 eps (observed 1.5 eps).
+    EXPECT_NEAR(qp.box_multipliers()(0), -1.0, 1e7 * kEps);
+    EXPECT_NEAR(qp.box_multipliers()(1), -1.0, 1e7 * kEps);
+  }
+  for (const double tol : {1e-6, 1e-3}) {
+    rtoc::DenseQpSettings<double> st;
+    st.dependency_tolerance = tol;
+    Dqp qp(st, 2, 0);
+    ASSERT_EQ(qp.solve(MatX::Identity(2, 2), -g, none, nb, nb, -zub, zub).status, Status::Success);
+    const VecX z0 = qp.solution(), w0 = qp.box_multipliers();
+    EXPECT_EQ(qp.solve(h, g, none, nb, nb, zlb, zub).status, Status::NumericalFailure) << "tol " << tol;
+    EXPECT_TRUE(same_bits(qp.solution(), z0));
+    EXPECT_TRUE(same_bits(qp.box_multipliers(), w0));
+    Dqp qr(st, 2, 1);
+    MatX c(1, 2);
+    c << 1, 0;
+    EXPECT_EQ(qr.solve(h, g, c, VecX::Constant(1, 2.0), VecX::Constant(1, kInf), -kFree2,
+                       Eigen::Vector2d(1, kInf))
+                  .status,
+              Status::Infeasible)
+        << "tol " << tol;
+  }
+}
+
 TEST(DenseQpAdversarial, RowWhoseTermsOverflowButWhoseValueDoesNotIsEnforced) {
   // z fixed by its box at (DBL_MAX, 0.75 DBL_MAX); row 2 z1 - 2 z2 = 0.5 DBL_MAX exactly,
   // while its first term 2 DBL_MAX overflows. With the lower bound 0.6 DBL_MAX the problem

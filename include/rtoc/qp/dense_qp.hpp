@@ -33,7 +33,10 @@
 /// relative) in the span of the active normals has `|d2| <= tol |d|`; it is never
 /// added to the factorisation, only dual (partial) steps are taken for it, exactly
 /// as in GI's Step 2(b). Duplicated or parallel rows therefore do not break the
-/// factorisation, and contradictory ones are reported as Infeasible.
+/// factorisation, and contradictory ones are reported as Infeasible. The test is in the
+/// metric of H^{-1} (|d|^2 = n'H^{-1}n); before GI's infeasibility proof is accepted the
+/// dependence is confirmed in R^n (residual H z, see dependent_in_rn), and when it is not
+/// (H nearly singular) the solve ends in NumericalFailure.
 ///
 /// Row scaling: the solver works with each general row divided by a power of two,
 /// `s_i = 2^e`, `e = ilogb(max_j |c_ij|)` (at least `-max_exponent / 2`), and its bounds
@@ -239,8 +242,9 @@ class DenseQp {
   ///         MaxIterations; InvalidInput (NaN/Inf data, lb > ub,
   ///         lb = +inf or ub = -inf, bad settings, no Hessian set);
   ///         NotPositiveDefinite (last set_hessian failed); NumericalFailure (an
-  ///         iterate, step or multiplier overflows, or the active constraints cannot be
-  ///         met to the primal tolerance). On any status but
+  ///         iterate, step or multiplier overflows, the active constraints cannot be
+  ///         met to the primal tolerance, or H is too ill-conditioned for the
+  ///         dependency tolerance to tell a constraint from the active ones). On any status but
   ///         Success the previous solution and multipliers are kept.
   const Info& solve(const VarVec& g, const ConMat& c, const ConVec& lb, const ConVec& ub,
                     const VarVec& zlb, const VarVec& zub) {
@@ -433,7 +437,14 @@ class DenseQp {
           // double, e.g. H ~ DBL_MAX), not GI's infeasibility proof, which needs dependence.
           if (t2 == inf) return fail(Status::NumericalFailure, iter);
         }
-        if (t1 == inf && t2 == inf) return fail(Status::Infeasible, iter);
+        if (t1 == inf && t2 == inf) {
+          // GI's proof needs n_p in the span of the active normals; is_dependent measures
+          // that in the metric of H^{-1}, in which distinct normals look parallel when H is
+          // nearly singular. Infeasible only when the dependence holds in R^n as well
+          // (dependent_in_rn); otherwise H is too ill-conditioned for the dependency
+          // tolerance to tell the constraints apart, and nothing can be concluded.
+          return fail(dependent_in_rn(c, p) ? Status::Infeasible : Status::NumericalFailure, iter);
+        }
         if (t2 == inf) {  // dual step only
           if (q > 0) u_.head(q).noalias() -= t1 * rdir_.head(q);
           u_plus += t1;
@@ -720,6 +731,33 @@ class DenseQp {
     const Scalar s = std::ldexp(Scalar(1), -int(std::ilogb(big)));
     const Scalar d1 = (s * d_.head(q_)).squaredNorm(), d2 = (s * d_.tail(n_ - q_)).squaredNorm();
     return !(d2 > tol2 * (d1 + d2));
+  }
+
+  /// Confirms the dependence that is_dependent found (in the metric of H^{-1}) in R^n.
+  /// With d = J'n_p = [d1; d2] and the dual direction r = R^{-1} d1, n_p - N r =
+  /// J^{-T} [0; d2] = H z for the primal direction z = J2 d2, so the residual of n_p in the
+  /// span of the active normals is H z, without forming N r. Dependent when
+  /// |H z|_inf <= tol (|n_p|_inf + sum_k |r_k| |n_k|_inf), tol = dependency_tolerance.
+  /// A nearly singular H makes |d2| <= tol |d| hold for normals that are far apart in R^n
+  /// (fuzz_dense_qp finding: eigenvalues of H from 1e-24 to 4e-7, tol = 4e-7, a box-only
+  /// problem reported Infeasible; taking the step instead ended in a wrong optimum, since
+  /// every later direction is as ill-determined). Uses z_ and nrm_ as scratch. A
+  /// non-finite residual keeps the dependence.
+  bool dependent_in_rn(const ConMat& c, Index p) {
+    const Index q = q_;
+    z_.noalias() = j_.rightCols(n_ - q) * d_.tail(n_ - q);
+    nrm_.noalias() = h_ * z_;
+    const Scalar res = n_ ? nrm_.cwiseAbs().maxCoeff() : Scalar(0);
+    if (!std::isfinite(res)) return true;
+    auto normal_inf = [&](Index i) -> Scalar {
+      if constexpr (NC != 0) {
+        if (i < m_) return c.row(i).cwiseAbs().maxCoeff() * row_inv_scale_(i);
+      }
+      return Scalar(1);
+    };
+    Scalar scale = normal_inf(p);
+    for (Index k = 0; k < q; ++k) scale += std::abs(rdir_(k)) * normal_inf(act_idx_(k));
+    return !(res > settings_.dependency_tolerance * scale);
   }
 
   /// Full step length -sp / |d2|^2 of step 2, d2 = tail of d (the direction's part in the
