@@ -180,8 +180,14 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
   // by |B|'|dP||B| and |B|'|dP||A| (seen: Q = R = DBL_MIN, |B| = 9e61, residual 1.3e-262).
   const double dp = std::numeric_limits<double>::denorm_min() * double(n);
   const double sub_p = dp * max_abs(bb) * double(n) * (max_abs(bb) * max_abs(k) * double(m) + max_abs(ab));
+  // This check's own B'P (before the product with A or B) can underflow entirely where the
+  // solver, working on the scaled weights, did not; K then multiplies that absolute error
+  // (seen: B = -5.3e-136, Q = 3.5e-303, R = 0: B'PA = 3e-439 -> 0 against G'K = 1.1e-304,
+  // K = A / B = -3.3e134).
+  const double own = std::numeric_limits<double>::denorm_min() * double(n) * (1 + max_abs(ab) + max_abs(bb)) *
+                     (1 + max_abs(k) * double(m));
   const double sub = 8 * sigma * std::numeric_limits<double>::denorm_min() * (1 + max_abs(k) * double(m)) +
-                     std::numeric_limits<double>::min() + sub_p;
+                     std::numeric_limits<double>::min() + sub_p + own;
   // Normwise, not entry by entry: a Cholesky solve is backward stable in norm, and an
   // entry of (R + B'PB)K - G whose own |H||K| + |G| is tiny (H with entries from 1e-3 down
   // to exact zeros, A with a 1e-203 coupling) still carries rounding at the scale of the
@@ -226,7 +232,12 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
         for (Index i = 0; i < n; ++i)
           for (Index j = 0; j < n; ++j) kr.block(i * n, j * n, n, n) -= acl(j, i) * acl.transpose();
         const Eigen::VectorXd x = kr.fullPivLu().solve(Eigen::Map<const Eigen::VectorXd>(rhs.data(), n * n));
-        const double g = x.norm();
+        // stableNorm: |X| can be finite where the sum of squares of its entries is not
+        // (seen: R = 1e-300, S = -1.4e-150, B = 0: K = S/R = -1.4e150, |X| = 2.6e300; the
+        // plain norm gave inf, the gain fell back to 1 / (1 - rho^2) = 1.3 and the check
+        // claimed P >= 0 for the correct P = (Q - S^2/R) / (1 - A^2) = -1.33, the weights
+        // being PSD only within psd_tolerance).
+        const double g = x.stableNorm();
         if (std::isfinite(g)) lyap = std::max(lyap, g);
       } else {
         // K'K overflows (seen: R = 3e-308 with S = -5e-79, K = S'/R = -1.6e229): the
@@ -244,8 +255,14 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
       const MatrixXd srs = d.s * d.r.ldlt().solve(d.s.transpose());
       if (rtoc_fuzz::finite(srs)) elim = 64 * sz * kEps * (max_abs(d.q) + max_abs(srs)) * lyap;
     }
+    // The residual of P is known only to the rounding of its evaluation (eal, above): the
+    // reported one can be 0 where that rounding is far above eps (seen: A = 1.4e5 ones(2),
+    // B = 1.4 ones(2), weights ~1e-8: A'PA and G'K ~ 6e12 cancel to P ~ 76, residual 0 by
+    // the symmetry of the data, P off by 4e-4 (below eps |A|_2^2 |P| = 2.8e-3) from the exact one,
+    // lambda_min(P) = -4.1e-4). So res.residual + eal bounds the true residual.
     const double ptol =
-        (1e-9 + 1e3 * res.residual * lyap) * lmax + st.psd_tolerance * sigma * lyap + elim;
+        (1e-9 + 1e3 * (res.residual + (std::isfinite(eal) ? eal : 0.0)) * lyap) * lmax +
+        st.psd_tolerance * sigma * lyap + elim;
     if (std::isfinite(lyap))
       FUZZ_CHECK(lmin >= -ptol, "P not PSD: lambda_min = %.3e < -%.3e (residual %.3e, rho %.6f)", lmin, ptol,
                  res.residual, res.spectral_radius);
