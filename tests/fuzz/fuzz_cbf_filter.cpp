@@ -270,7 +270,12 @@ struct Harness {
       const double m = std::max(1.0, big);
       const Eigen::VectorXd as = row.a / m;
       const double lhs = as.dot(z.head(nu)) + (sc / m) * z(nu), bs = row.b / m;
-      const double nrm = std::sqrt(as.squaredNorm() + (sc / m) * (sc / m));
+      // Without underflow: a row of entries ~1e-200 has a zero sum of squares, and the
+      // tolerance ptol |row|_2 |z|_inf that the solver applies (on its power-of-two scaled
+      // row, the same value) would be taken as 0 (seen: a = (0, 1e-200), b = 536, |z| = 1e300).
+      Eigen::VectorXd full(nu + 1);
+      full << as, sc / m;
+      const double nrm = full.stableNorm();
       const double nrm1 = as.cwiseAbs().sum() + sc / m;
       const double tol = std::max({ptol / m, ptol * std::fabs(bs), ptol * nrm * zinf}) + 64 * kEps * nrm1 * zinf +
                          64 * kEps * std::fabs(bs);

@@ -212,7 +212,9 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
       sc = 1.0 / 16;
       v = (cs * sc).dot(z);
     }
-    side("row", i, sc / m, v, cs.norm(), cs.cwiseAbs().sum(), p.lb(i) / m * sc, p.ub(i) / m * sc, y(i), sc);
+    // stableNorm: the squared entries of a row ~1e-200 underflow (the solver's norm of its
+    // scaled row does not), which would make the tolerance ptol |n|_2 |z|_inf 0 here.
+    side("row", i, sc / m, v, cs.stableNorm(), cs.cwiseAbs().sum(), p.lb(i) / m * sc, p.ub(i) / m * sc, y(i), sc);
   }
   for (Index j = 0; j < nv; ++j) side("box", j, 1.0, z(j), 1.0, 1.0, p.zlb(j), p.zub(j), w(j));
   const VectorXd r = p.h * z + p.g + p.c.transpose() * y + w;
