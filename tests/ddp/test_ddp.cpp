@@ -868,9 +868,11 @@ TEST_P(IlqrSecondOrder, ReachesTheGaussNewtonOptimumOfTheCartPoleInAFractionOfTh
 
 TEST(Ilqr, ExactAndFiniteDifferenceSecondOrderModesTakeTheSameSteps) {
   // The two modes differ only by the ~sqrt(eps) error of the differences in the Newton
-  // matrix, so on the canonical cart-pole they accept the same step sizes and reach the
-  // same optimum; the exact pass may save an iteration at the end (quadratic rate without
-  // the differences' error floor), not more.
+  // matrix, so on the canonical cart-pole they reach the same optimum in nearly the same
+  // steps: where a factorisation fails, the regularisation jump (3 times the shift of the
+  // failing stage's Q_uu) follows that error, and the exact pass may save an iteration at
+  // the end (quadratic rate without the differences' error floor); at most 2 apart
+  // (measured 25 and 27).
   const auto p = cartpole_problem<double>(10.0);
   const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
   rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> fd(p, second_order_settings()),
@@ -1023,6 +1025,64 @@ TEST_F(IlqrBadInput, ExactSecondOrderModeSelectedAfterConstructionIsInvalidInput
   solver_.settings().dynamics_hessian = rtoc::DynamicsHessian::Exact;
   solver_.solve(kLqX0, u0_);
   expect_untouched();
+}
+
+// x' = -k u_0^2 (nu inputs, only u_0 acts): at u = 0, B = 0 and Q_u = 0, and the exact
+// curvature of the Euler step makes Q_uu = R_00 - 2 k dt V_x indefinite at every stage.
+template <int NU>
+struct ConcaveInput {
+  using Scalar = double;
+  static constexpr int nx = 1;
+  static constexpr int nu = NU;
+  using State = rtoc::Vec<double, 1>;
+  using Input = rtoc::Vec<double, NU>;
+  using StateJacobian = rtoc::Mat<double, 1, 1>;
+  using InputJacobian = rtoc::Mat<double, 1, NU>;
+  double k = 1;
+  rtoc::Index state_dim() const noexcept { return 1; }
+  rtoc::Index input_dim() const noexcept { return NU; }
+  void f(const State&, const Input& u, State& xdot) const { xdot(0) = -k * u(0) * u(0); }
+  void jacobians(const State&, const Input& u, StateJacobian& fx, InputJacobian& fu) const {
+    fx.setZero();
+    fu.setZero();
+    fu(0, 0) = -2 * k * u(0);
+  }
+  void hessian_contraction(const State&, const Input&, const State& a,
+                           rtoc::SqMat<double, rtoc::size_add(1, NU)>& h) const {
+    h.setZero();
+    h(1, 1) = -2 * k * a(0);
+  }
+};
+
+template <int NU>
+void check_regularisation_jump() {
+  // Euler, dt = 0.1, running cost 0.5 |u|^2 (l_uu = I), terminal 25 (x - (-1))^2, x0 = 0,
+  // u = 0: V_x = 2 * 25 * 1 = 50 at every stage (A = 1, K = 0), so the exact Q_uu =
+  // diag(1 - 0.1 * 50 * 2, 1, ...) = diag(-9, 1, ...), in exact binary arithmetic. The
+  // first backward pass fails at stage N-1 with lambda_min(Q_uu) = -9; the documented
+  // jump sets lambda = 3 * 9 = 27 (the schedule alone would reach 1.6e-6), with which
+  // every stage is definite: two backward passes, and with Q_u = 0 the expected reduction
+  // is 0, so the solve ends there (u = 0 is a saddle of this cost; first-order stationary).
+  // Without the jump the schedule needs eight failed passes to get above 9 (22.2).
+  using Model = ConcaveInput<NU>;
+  using Cost = rtoc::QuadraticTrackingCost<double, 1, NU>;
+  using Problem = rtoc::DdpProblem<rtoc::Euler<Model>, Cost>;
+  using In = rtoc::Vec<double, NU>;
+  static_assert(rtoc::Euler<Model>::has_exact_hessian, "");
+  const Cost cost(rtoc::Mat<double, 1, 1>::Zero(), 0.5 * rtoc::SqMat<double, NU>::Identity(),
+                  rtoc::Mat<double, 1, 1>::Constant(25), rtoc::Vec<double, 1>::Constant(-1), In::Zero());
+  const Problem p = rtoc::make_ddp_problem(rtoc::Euler<Model>(Model{}, 0.1), cost);
+  rtoc::IlqrSolver<Problem, 5> solver(p, second_order_settings(rtoc::DynamicsHessian::Exact), 5);
+  const auto& info = solver.solve(rtoc::Vec<double, 1>::Zero(), std::vector<In>(5, In::Zero()));
+  EXPECT_EQ(info.status, Status::Success);
+  EXPECT_EQ(info.backward_passes, 2);
+  EXPECT_EQ(info.iterations, 0);
+  EXPECT_EQ(info.lambda, 27.0);
+}
+
+TEST(Ilqr, IndefiniteQuuRaisesTheRegularisationToThreeTimesItsShiftAtOnce) {
+  check_regularisation_jump<1>();  // lambda_min is Q_uu itself
+  check_regularisation_jump<2>();  // lambda_min from the eigenvalues of the 2 x 2 Q_uu
 }
 
 TEST(Ilqr, ExactSecondOrderModeWithoutTheExactPassIsInvalidInput) {

@@ -59,9 +59,15 @@
 /// `lambda = max(lambda delta, lambda_min)`; decrease `delta = min(delta / f, 1/f)`,
 /// `lambda = lambda delta`, set to 0 below `lambda_min`. Increased after a failed
 /// factorisation (the backward pass is repeated) and after a failed line search (no
-/// step is taken); decreased after every accepted step.
+/// step is taken); decreased after every accepted step. A factorisation that fails
+/// because the unregularised Q_uu at the failing stage has a negative eigenvalue -s
+/// (second-order passes) raises lambda to at least 3 s at once (ControlHessian mode), the
+/// shift that makes that stage's Q_uu + lambda I positive definite with margin 2 s, instead
+/// of the several schedule steps it would take from a small lambda (3 measured best of
+/// 1.6..8 on the cart-pole and quadrotor second-order solves: 25 and 20 accepted steps).
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -434,6 +440,8 @@ class IlqrSolver {
           break;
         }
         increase_lambda();
+        lambda_ = std::max(lambda_, Scalar(3) * shift_);  // failed_stage()
+        shift_ = Scalar(0);
         if (lambda_ > settings_.lambda_max) break;
       }
       if (!ok) {
@@ -617,7 +625,7 @@ class IlqrSolver {
         lbk_ = problem_.lower - us_[k];
         ubk_ = problem_.upper - us_[k];
         const BoxQpInfo<Scalar>& bi = box_.solve(quu_r_, qu_, lbk_, ubk_, kf);
-        if (int(bi.result) < 1) return false;  // not PD, no descent, invalid
+        if (int(bi.result) < 1) return failed_stage();  // not PD, no descent, invalid
         kf = box_.solution();
         kb.setZero();
         const Index nf = box_.free_count();
@@ -641,7 +649,7 @@ class IlqrSolver {
           if (!at_bound) grad_norm_ = std::max(grad_norm_, Scalar(std::abs(g)));
         }
       } else {
-        if (chol_.compute(quu_r_) != Status::Success) return false;
+        if (chol_.compute(quu_r_) != Status::Success) return failed_stage();
         kf = -qu_;
         chol_.solve_in_place(kf);
         kb = -qux_r_;
@@ -665,6 +673,25 @@ class IlqrSolver {
       dv2_ += Scalar(0.5) * kf.dot(quk_);
     }
     return std::isfinite(dv1_) && std::isfinite(dv2_);
+  }
+
+  // A stage's factorisation failed: record the shift -lambda_min(Q_uu) that the
+  // regularisation needs (0 when Q_uu is PSD or the mode is ValueHessian, whose B'B need
+  // not be definite). Q_uu + lambda I at any lambda below it is indefinite; its free
+  // block in the box QP is as well (interlacing), so 3 s makes both definite.
+  bool failed_stage() {
+    shift_ = Scalar(0);
+    if (settings_.regularization != RegularizationMode::ControlHessian || !all_finite(quu_)) return false;
+    Scalar lmin;
+    if constexpr (NU == 1) {
+      lmin = quu_(0, 0);
+    } else {
+      Eigen::SelfAdjointEigenSolver<InputMat> es(quu_, Eigen::EigenvaluesOnly);
+      if (es.info() != Eigen::Success) return false;
+      lmin = es.eigenvalues()(0);
+    }
+    if (lmin < Scalar(0)) shift_ = -lmin;
+    return false;
   }
 
   // Dynamics curvature for DynamicsHessian::FiniteDifference, z = (dx, u), J = [A B]:
@@ -813,6 +840,7 @@ class IlqrSolver {
   // iteration state
   Scalar cost_ = Scalar(0), dv1_ = Scalar(0), dv2_ = Scalar(0), grad_norm_ = Scalar(0);
   Scalar gap_norm_ = Scalar(0), lambda_ = Scalar(0), delta_ = Scalar(1);
+  Scalar shift_ = Scalar(0);  ///< regularisation shift needed by the last failed stage
   bool feasible_ = true;
   Info info_;
   Callback callback_ = nullptr;
