@@ -287,6 +287,48 @@ TEST(CartPole, CombinedEvaluationIsFAndJacobiansBitForBit) {
   }
 }
 
+// The curvature-recording evaluation gives the bits of the plain one for xdot, fx, fu, and
+// its contraction those of the point form (which is computed through it); the point form
+// itself is checked against differences of the Jacobians below. The taped steps record
+// the curvature and give the untaped steps' bits.
+TEST(CartPole, CurvatureRecordingEvaluationGivesTheSameBits) {
+  static_assert(rtoc::detail::has_curvature<CartPole>::value, "the cart-pole records its curvature");
+  const CartPole m;
+  rtoc::Rk4<CartPole> rk(m, 0.05);
+  for (int t = 0; t < 200; ++t) {
+    const CartPole::State x = random_cartpole_state();
+    const CartPole::Input u(uniform(-10, 10));
+    const CartPole::State a = CartPole::State::Random();
+    CartPole::State xd1, xd2;
+    CartPole::StateJacobian fx1, fx2;
+    CartPole::InputJacobian fu1, fu2;
+    CartPole::Curvature k;
+    m.f_and_jacobians(x, u, xd1, fx1, fu1);
+    m.f_and_jacobians(x, u, xd2, fx2, fu2, k);
+    EXPECT_EQ(xd1, xd2);
+    EXPECT_EQ(fx1, fx2);
+    EXPECT_EQ(fu1, fu2);
+    rtoc::Mat<double, 5, 5> h1, h2;
+    m.hessian_contraction(x, u, a, h1);
+    m.hessian_contraction(k, a, h2);
+    EXPECT_EQ(h1, h2);
+    CartPole::State n1, n2;
+    Eigen::Matrix4d a1, a2;
+    Eigen::Vector4d b1, b2;
+    auto tape = rk.make_tape();
+    ASSERT_EQ(rk.step_tangent(x, u, n1, a1, b1), Status::Success);
+    ASSERT_EQ(rk.step_tangent(x, u, n2, a2, b2, tape), Status::Success);
+    EXPECT_EQ(n1, n2);
+    EXPECT_EQ(a1, a2);
+    EXPECT_EQ(b1, b2);
+    for (int i = 0; i < 4; ++i) {  // stage i's curvature is the one at the recorded stage input
+      m.hessian_contraction(tape.y[i], u, a, h1);
+      m.hessian_contraction(tape.curvature[i], a, h2);
+      EXPECT_EQ(h1, h2) << "stage " << i;
+    }
+  }
+}
+
 // Independent check of f: the Euler–Lagrange equations of the cart-pole Lagrangian
 // (point mass m_p on a massless rod) must hold at every state.
 TEST(CartPole, SatisfiesLagrangeEquations) {

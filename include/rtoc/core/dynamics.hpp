@@ -29,6 +29,14 @@
 ///   // (the integrators' exact second-order pass, DynamicsHessian::Exact of iLQR)
 ///   void hessian_contraction(const State& x, const Input& u, const State& a,
 ///                            rtoc::SqMat<S, rtoc::size_add(nx, nu)>& h) const;
+///   // optional, with the above: the curvature of f at a point, recorded once per
+///   // linearisation by the integrators' taped steps and contracted in every backward
+///   // pass (the same xdot, fx, fu as f_and_jacobians; the same h as the point form)
+///   struct Curvature { ... };
+///   void f_and_jacobians(const State& x, const Input& u, State& xdot, StateJacobian& fx,
+///                        InputJacobian& fu, Curvature& c) const;
+///   void hessian_contraction(const Curvature& c, const State& a,
+///                            rtoc::SqMat<S, rtoc::size_add(nx, nu)>& h) const;
 /// };
 /// \endcode
 /// Jacobians are analytic and in ambient coordinates; `rtoc::Rk4` chains them into

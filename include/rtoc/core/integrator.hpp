@@ -107,6 +107,60 @@ struct has_hessian_contraction<
            std::declval<const typename M::State&>(),
            std::declval<SqMat<typename M::Scalar, size_add(M::nx, M::nu)>&>()))>> : std::true_type {};
 
+template <typename M, typename = void>
+struct has_curvature : std::false_type {};
+template <typename M>
+struct has_curvature<
+    M, std::void_t<typename M::Curvature,
+                   decltype(std::declval<const M&>().f_and_jacobians(
+                       std::declval<const typename M::State&>(), std::declval<const typename M::Input&>(),
+                       std::declval<typename M::State&>(), std::declval<typename M::StateJacobian&>(),
+                       std::declval<typename M::InputJacobian&>(), std::declval<typename M::Curvature&>())),
+                   decltype(std::declval<const M&>().hessian_contraction(
+                       std::declval<const typename M::Curvature&>(), std::declval<const typename M::State&>(),
+                       std::declval<SqMat<typename M::Scalar, size_add(M::nx, M::nu)>&>()))>>
+    : std::bool_constant<has_hessian_contraction<M>::value> {};
+
+/// The model's recorded curvature (`Model::Curvature`), or nothing.
+struct NoCurvature {};
+template <typename M, bool = has_curvature<M>::value>
+struct CurvatureOf {
+  using type = NoCurvature;
+};
+template <typename M>
+struct CurvatureOf<M, true> {
+  using type = typename M::Curvature;
+};
+
+/// f and its Jacobians at a stage recorded on a tape: with the model's curvature when it
+/// records one (`f_and_jacobians(x, u, xdot, fx, fu, curvature)`, the same values of xdot,
+/// fx, fu), else as `f_and_jacobians` above.
+template <typename Model, typename X, typename U, typename A, typename B, typename C>
+void f_and_jacobians(const Model& m, const X& x, const U& u, X& xdot, A& fx, B& fu, C* curvature) {
+  if constexpr (has_curvature<Model>::value) {
+    if (curvature != nullptr) {
+      m.f_and_jacobians(x, u, xdot, fx, fu, *curvature);
+      return;
+    }
+  }
+  (void)curvature;
+  f_and_jacobians(m, x, u, xdot, fx, fu);
+}
+
+/// `h = sum_i a_i d^2 f_i / dz^2` at a recorded stage: from its curvature when the model
+/// records one, else from the point (x, u).
+template <typename Model, typename X, typename U, typename C, typename H>
+void hessian_contraction(const Model& m, const X& x, const U& u, const C& curvature, const X& a, H& h) {
+  if constexpr (has_curvature<Model>::value) {
+    (void)x;
+    (void)u;
+    m.hessian_contraction(curvature, a, h);
+  } else {
+    (void)curvature;
+    m.hessian_contraction(x, u, a, h);
+  }
+}
+
 /// Shared state, public step interface and tangent-space mapping of the explicit
 /// integrators. `Derived::compute(x, u, with_jacobians, tape)` fills `xn_` (and `fx_`,
 /// `fu_` when asked, and the derived class's `Tape` when `tape` is not null) and returns
@@ -285,6 +339,10 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     StateJacobian a[3];  ///< df/dx at stages 2, 3, 4
     StateJacobian yx[3]; ///< dy_i/dx = I + c_i dk_{i-1}/dx, stages 2, 3, 4
     InputJacobian yu[3]; ///< dy_i/du = c_i dk_{i-1}/du, stages 2, 3, 4
+    /// The model's curvature at the four stages, when it records one (`Model::Curvature`,
+    /// e.g. the cart-pole's): hessian() then contracts it without evaluating f's second
+    /// derivatives again in every backward pass.
+    typename detail::CurvatureOf<Model>::type curvature[4];
   };
 
   /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
@@ -324,7 +382,7 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       yb_.noalias() = rec.a[i].transpose() * w_[i + 1];
       w_[i] = wv[2 - i] * v + wy[2 - i] * yb_;
     }
-    for (int i = 0; i < 4; ++i) m.hessian_contraction(rec.y[i], rec.u, w_[i], m_[i]);
+    for (int i = 0; i < 4; ++i) detail::hessian_contraction(m, rec.y[i], rec.u, rec.curvature[i], w_[i], m_[i]);
     auto hxx = h.template block<NX, NX>(0, 0, nx, nx);
     auto hxu = h.template block<NX, NU>(0, nx, nx, nu);
     auto huu = h.template block<NU, NU>(nx, nx, nu, nu);
@@ -396,8 +454,10 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     }
     auto& fx = this->fx_;
     auto& fu = this->fu_;
+    using Curvature = typename detail::CurvatureOf<Model>::type;
     // Stage 1
-    detail::f_and_jacobians(m, x, u, k1_, dkx_[0], dku_[0]);
+    detail::f_and_jacobians(m, x, u, k1_, dkx_[0], dku_[0],
+                            tape != nullptr ? &tape->curvature[0] : static_cast<Curvature*>(nullptr));
     fx.setIdentity();
     fx += (h / 6) * dkx_[0];
     fu = (h / 6) * dku_[0];
@@ -413,7 +473,8 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     for (int i = 0; i < 3; ++i) {
       const int prev = i & 1, cur = prev ^ 1;
       xs_ = x + c[i] * (*kprev[i]);
-      detail::f_and_jacobians(m, xs_, u, *k[i], a_, b_);
+      detail::f_and_jacobians(m, xs_, u, *k[i], a_, b_,
+                              tape != nullptr ? &tape->curvature[i + 1] : static_cast<Curvature*>(nullptr));
       if (tape != nullptr) {
         tape->y[i + 1] = xs_;
         tape->a[i] = a_;
@@ -469,10 +530,11 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
   struct Tape {
     State x;  ///< state of the step
     Input u;  ///< input of the step
+    typename detail::CurvatureOf<Model>::type curvature;  ///< the model's, when it records one
   };
 
   /// \brief A tape sized for this integrator (allocates for Dynamic sizes).
-  Tape make_tape() const { return Tape{State::Zero(this->nx_), Input::Zero(this->nu_)}; }
+  Tape make_tape() const { return Tape{State::Zero(this->nx_), Input::Zero(this->nu_), {}}; }
 
   /// \brief `h = d^2 (v' F) / dz^2 = dt sum_j v_j d^2 f_j(x, u) / dz^2` at the recorded step,
   /// z = (x, u). Needs `has_exact_hessian`.
@@ -483,7 +545,7 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
     static_assert(Base::has_exact_hessian,
                   "Euler::hessian needs a Euclidean model with hessian_contraction");
     k_ = this->dt_ * v;
-    this->model_.hessian_contraction(rec.x, rec.u, k_, h);
+    detail::hessian_contraction(this->model_, rec.x, rec.u, rec.curvature, k_, h);
   }
 
   /// \param[in] model continuous model (copied); Dynamic sizes taken from it
@@ -499,7 +561,9 @@ class Euler : public detail::IntegratorBase<Model, Euler<Model>> {
     if (!with_jacobians) {
       this->model_.f(x, u, k_);
     } else {
-      detail::f_and_jacobians(this->model_, x, u, k_, this->fx_, this->fu_);
+      detail::f_and_jacobians(this->model_, x, u, k_, this->fx_, this->fu_,
+                              tape != nullptr ? &tape->curvature
+                                              : static_cast<typename detail::CurvatureOf<Model>::type*>(nullptr));
       this->fx_ *= this->dt_;
       this->fx_.diagonal().array() += Scalar(1);
       this->fu_ *= this->dt_;

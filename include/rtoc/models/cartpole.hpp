@@ -65,39 +65,44 @@ struct CartPole {
     jacobians_sc(x, u, s, c, fx, fu);
   }
 
+  /// \brief Curvature of f at a point: the nonzero second derivatives of pdd (`f2`) and
+  /// thetadd (`f3`) in (theta, thd, u), in the order (tt, tw, tu, ww); all others are 0
+  /// (f0, f1 are linear, f is affine in u and does not depend on p or pdot).
+  struct Curvature {
+    S f2[4] = {S(0), S(0), S(0), S(0)};  ///< d^2 pdd / d(theta, thd, u)^2: tt, tw, tu, ww
+    S f3[4] = {S(0), S(0), S(0), S(0)};  ///< d^2 thetadd / d(theta, thd, u)^2: tt, tw, tu, ww
+  };
+
+  /// \brief `f_and_jacobians` that also records the curvature at (x, u) (the same values
+  /// of xdot, fx and fu, bit for bit), for `hessian_contraction(curvature, a, h)`: the
+  /// integrators record it once per linearisation and contract it in every backward pass.
+  void f_and_jacobians(const State& x, const Input& u, State& xdot, StateJacobian& fx, InputJacobian& fu,
+                       Curvature& k) const noexcept {
+    const S s = std::sin(x(1)), c = std::cos(x(1));
+    f_sc(x, u, s, c, xdot);
+    const Terms t = terms(x, u, s, c);
+    jacobians_from(t, c, fx, fu);
+    curvature_from(x, u, s, c, t, k);
+  }
+
+  /// \brief `h = sum_i a_i d^2 f_i / dz^2` from a recorded curvature (5 x 5, symmetric).
+  void hessian_contraction(const Curvature& k, const State& a, Mat<S, 5, 5>& h) const noexcept {
+    h.setZero();
+    h(1, 1) = a(2) * k.f2[0] + a(3) * k.f3[0];
+    h(1, 3) = h(3, 1) = a(2) * k.f2[1] + a(3) * k.f3[1];
+    h(1, 4) = h(4, 1) = a(2) * k.f2[2] + a(3) * k.f3[2];
+    h(3, 3) = a(2) * k.f2[3] + a(3) * k.f3[3];
+  }
+
   /// \brief Second derivatives of f contracted with a weight vector:
   /// `h = sum_i a_i d^2 f_i / dz^2`, z = (x, u) (5 x 5, symmetric; used by the integrators'
   /// exact second-order pass). Only pdd and thetadd are nonlinear, in (theta, thd, u);
   /// derivation in docs/models.md.
   void hessian_contraction(const State& x, const Input& u, const State& a, Mat<S, 5, 5>& h) const noexcept {
-    const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
-    const S s = std::sin(x(1)), c = std::cos(x(1)), w = x(3);
-    const S c2 = c * c - s * s;  // cos(2 theta)
-    const Terms t = terms(x, u, s, c);
-    const S id = S(1) / t.d, d_tt = S(2) * mp * c2;  // d2D/dtheta2
-    // second derivatives of N1 = u + mp s (l w^2 + g c) and N2 = -u c - mp l w^2 s c - (mc + mp) g s
-    const S n1_tt = -mp * l * w * w * s - S(4) * mp * g * s * c;
-    const S n1_tw = S(2) * mp * l * w * c, n1_ww = S(2) * mp * l * s;
-    const S n2_tt = u(0) * c + S(4) * mp * l * w * w * s * c + (mc + mp) * g * s;
-    const S n2_tw = -S(2) * mp * l * w * c2, n2_ww = -S(2) * mp * l * s * c;
-    // q = N / D (q1 = pdd, q2 = l thetadd):  q_a = (N_a - q D_a) / D,
-    // q_ab = (N_ab - q_a D_b - q_b D_a - q D_ab) / D; D depends on theta only; N is linear
-    // in u with N1_u = 1, N2_u = -c.
-    const S d_t = t.dd;
-    const S q1 = t.n1 * id, q2 = t.n2 * id;
-    const S q1_t = (t.n1_th - q1 * d_t) * id, q2_t = (t.n2_th - q2 * d_t) * id;
-    const S q1_w = t.n1_thd * id, q2_w = t.n2_thd * id;
-    const S q1_u = id, q2_u = -c * id;
-    const S b1 = a(2), b2 = a(3) / l;  // weights of q1 and q2
-    const S h_tt = b1 * (n1_tt - S(2) * q1_t * d_t - q1 * d_tt) + b2 * (n2_tt - S(2) * q2_t * d_t - q2 * d_tt);
-    const S h_tw = b1 * (n1_tw - q1_w * d_t) + b2 * (n2_tw - q2_w * d_t);
-    const S h_tu = b1 * (-q1_u * d_t) + b2 * (s - q2_u * d_t);
-    const S h_ww = b1 * n1_ww + b2 * n2_ww;
-    h.setZero();
-    h(1, 1) = h_tt * id;
-    h(1, 3) = h(3, 1) = h_tw * id;
-    h(1, 4) = h(4, 1) = h_tu * id;
-    h(3, 3) = h_ww * id;
+    const S s = std::sin(x(1)), c = std::cos(x(1));
+    Curvature k;
+    curvature_from(x, u, s, c, terms(x, u, s, c), k);
+    hessian_contraction(k, a, h);
   }
 
   /// \brief Total mechanical energy (conserved for u = 0), potential zero at the hinge.
@@ -140,8 +145,11 @@ struct CartPole {
   }
 
   void jacobians_sc(const State& x, const Input& u, S s, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
+    jacobians_from(terms(x, u, s, c), c, fx, fu);
+  }
+
+  void jacobians_from(const Terms& t, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
     const S l = pole_length;
-    const Terms t = terms(x, u, s, c);
     const S d = t.d, dd = t.dd, n1 = t.n1, n1_th = t.n1_th, n1_thd = t.n1_thd;
     const S n2 = t.n2, n2_th = t.n2_th, n2_thd = t.n2_thd;
     fx.setZero();
@@ -155,6 +163,34 @@ struct CartPole {
     fu(1) = S(0);
     fu(2) = S(1) / d;
     fu(3) = -c / (l * d);
+  }
+
+  // Second derivatives of q1 = pdd = N1 / D and q2 = l thetadd = N2 / D (docs/models.md):
+  // q_a = (N_a - q D_a) / D, q_ab = (N_ab - q_a D_b - q_b D_a - q D_ab) / D; D depends on
+  // theta only; N is linear in u with N1_u = 1, N2_u = -c.
+  void curvature_from(const State& x, const Input& u, S s, S c, const Terms& t, Curvature& k) const noexcept {
+    const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity, w = x(3);
+    const S c2 = c * c - s * s;  // cos(2 theta)
+    const S id = S(1) / t.d, d_tt = S(2) * mp * c2;  // d2D/dtheta2
+    // second derivatives of N1 = u + mp s (l w^2 + g c) and N2 = -u c - mp l w^2 s c - (mc + mp) g s
+    const S n1_tt = -mp * l * w * w * s - S(4) * mp * g * s * c;
+    const S n1_tw = S(2) * mp * l * w * c, n1_ww = S(2) * mp * l * s;
+    const S n2_tt = u(0) * c + S(4) * mp * l * w * w * s * c + (mc + mp) * g * s;
+    const S n2_tw = -S(2) * mp * l * w * c2, n2_ww = -S(2) * mp * l * s * c;
+    const S d_t = t.dd;
+    const S q1 = t.n1 * id, q2 = t.n2 * id;
+    const S q1_t = (t.n1_th - q1 * d_t) * id, q2_t = (t.n2_th - q2 * d_t) * id;
+    const S q1_w = t.n1_thd * id, q2_w = t.n2_thd * id;
+    const S q1_u = id, q2_u = -c * id;
+    const S il = S(1) / l;  // thetadd = q2 / l
+    k.f2[0] = (n1_tt - S(2) * q1_t * d_t - q1 * d_tt) * id;
+    k.f2[1] = (n1_tw - q1_w * d_t) * id;
+    k.f2[2] = (-q1_u * d_t) * id;
+    k.f2[3] = n1_ww * id;
+    k.f3[0] = (n2_tt - S(2) * q2_t * d_t - q2 * d_tt) * id * il;
+    k.f3[1] = (n2_tw - q2_w * d_t) * id * il;
+    k.f3[2] = (s - q2_u * d_t) * id * il;
+    k.f3[3] = n2_ww * id * il;
   }
 };
 
