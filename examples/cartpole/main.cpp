@@ -177,7 +177,11 @@ Plan plan_swingup(int repeats, Row& row, const std::string& out) {
   const auto problem =
       rtoc::make_ddp_problem(rtoc::Rk4<CartPole>(CartPole{}, kMpcPeriod), cost, U1(-kUMax), U1(kUMax));
   using Ddp = rtoc::IlqrSolver<std::decay_t<decltype(problem)>, kPlan>;
-  auto ddp = std::make_unique<Ddp>(problem);
+  // The exact second-order (DDP) backward pass: the curvature of the dynamics that
+  // Gauss-Newton drops is large where the terminal residual is (docs/ddp.md).
+  rtoc::IlqrSettings<double> settings;
+  settings.dynamics_hessian = rtoc::DynamicsHessian::Exact;
+  auto ddp = std::make_unique<Ddp>(problem, settings);
   const typename Ddp::InputTrajectory zero(kPlan, U1::Zero());
   Plan plan;
   for (int i = 0; i < repeats; ++i) {  // cold start every time: the latency of a fresh plan
