@@ -22,6 +22,7 @@
 //     as before the call, finite.
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "fuzz_check.hpp"
@@ -145,17 +146,25 @@ void check(Solver& solver, const State& x0, const std::vector<State>* xs_guess, 
   FUZZ_CHECK(info.gap_norm == 0, "Success with gap %g", info.gap_norm);
   const double j = solver.evaluate_cost(xs, us);
   double jabs = 0;  // cost of the absolute deviations: the rounding scale of both evaluations
+  // Products W_ij dx_j below DBL_MIN are rounded on the subnormal grid (absolute error up to
+  // 2^-1075 each), which the other factor dx_i then scales: seen with Q_03 = 2^-1074, |dx_3|
+  // ~ 10 and |dx_0| ~ 1e150, the two evaluations (dx'(Q dx) and 0.5 dx'(2 Q dx)) 5 % apart
+  // at a cost of 5e-173. nx terms per row.
+  double jsub = 0;
   for (int k = 0; k <= kN; ++k) {
     const State dx = (xs[size_t(k)] - pr.cost.state_reference(k)).cwiseAbs();
     jabs += dx.dot((k < kN ? pr.cost.q() : pr.cost.qf()).cwiseAbs() * dx);
+    jsub += dx.sum() * double(dx.size());
     if (k < kN) {
       const Input du = (us[size_t(k)] - pr.cost.input_reference(k)).cwiseAbs();
       jabs += du.dot(pr.cost.r().cwiseAbs() * du);
+      jsub += du.sum() * double(du.size());
     }
   }
-  if (std::isfinite(jabs))
-    FUZZ_CHECK(std::fabs(info.cost - j) <= 1e-12 * jabs + 1e-300, "info.cost %.17g, cost of the solution %.17g",
-               info.cost, j);
+  jsub *= 2 * std::numeric_limits<double>::denorm_min();
+  if (std::isfinite(jabs) && std::isfinite(jsub))
+    FUZZ_CHECK(std::fabs(info.cost - j) <= 1e-12 * jabs + jsub + 1e-300,
+               "info.cost %.17g, cost of the solution %.17g", info.cost, j);
   FUZZ_CHECK(info.expected_reduction <= solver.settings().tolerance * (1 + std::fabs(info.cost)),
              "Success with expected reduction %.3e", info.expected_reduction);
 }
