@@ -428,6 +428,7 @@ class IlqrSolver {
     for (Index k = 0; k < n_; ++k) k_[k].setZero();
     lambda_ = settings_.lambda_init;
     delta_ = Scalar(1);
+    shift_ = Scalar(0);
     Status status = Status::MaxIterations;
     if (!linearize()) return fail(Status::NumericalFailure);
     for (;;) {
