@@ -780,6 +780,81 @@ TEST(Ilqr, QuadrotorPointToPointIsStationaryOnTheManifold) {
               g0.max_free);
 }
 
+// Replays the documented schedule (docs/ddp.md, "Regularisation schedule") over the
+// logged iterations and checks that every backward pass used the lambda it predicts:
+// f = 1.6, lambda_min = 1e-6, decrease after an accepted step with alpha > dec, increase
+// after one with alpha <= inc or after a failed line search, keep otherwise. Returns the
+// number of accepted steps that increased lambda.
+int expect_schedule_replayed(const Recorder<double>& rec, double dec, double inc) {
+  const double f = 1.6, lmin = 1e-6;
+  double lambda = 1e-6, delta = 1;
+  int increases = 0;
+  for (const auto& l : rec.lines) {
+    EXPECT_DOUBLE_EQ(l.lambda, lambda) << "iteration " << l.iteration;
+    const bool up = !l.accepted || l.alpha <= inc, down = l.accepted && l.alpha > dec;
+    if (down) {
+      delta = std::min(delta / f, 1 / f);
+      lambda *= delta;
+      if (lambda < lmin) lambda = 0;
+    } else if (up) {
+      delta = std::max(delta * f, f);
+      lambda = std::max(lambda * delta, lmin);
+      increases += l.accepted ? 1 : 0;
+    }
+  }
+  return increases;
+}
+
+TEST(Ilqr, ShortAcceptedStepsRaiseTheRegularisationAndFullStepsLowerIt) {
+  // Far from the optimum the quadrotor's Gauss-Newton model is trusted too far: from
+  // lambda = 1e-6 the first steps are accepted at alpha = 1/16 or 1/32 only. Each such
+  // step now raises lambda as a failed line search would, until full steps are accepted
+  // (then it decays again); the old schedule (decrease after every accepted step,
+  // thresholds 0 and 0) kept lambda at ~0 and took 22 short steps before the first full one.
+  const Quad quad;
+  const Quad::State x0 = quad.hover_state(Quad::V3(0, 0, 1));
+  const std::vector<Eigen::Vector4d> u0(kQuadN, quad.hover_input());
+  rtoc::IlqrSettings<double> old_rule;
+  old_rule.lambda_decrease_alpha = 0;
+  old_rule.lambda_increase_alpha = 0;
+  int steps[2] = {0, 0};
+  for (int variant = 0; variant < 2; ++variant) {
+    const rtoc::IlqrSettings<double> s = variant == 0 ? rtoc::IlqrSettings<double>{} : old_rule;
+    rtoc::IlqrSolver<QuadProblem, kQuadN> solver(quad_problem(), s);
+    Recorder<double> rec;
+    solver.set_callback(&Recorder<double>::record, &rec);
+    const auto& info = solver.solve(x0, u0);
+    ASSERT_EQ(info.status, Status::Success);
+    // Gauss-Newton Q_uu = R + B'V_xx B is definite here: no failed factorisation, so
+    // every change of lambda is one of the logged line-search outcomes.
+    ASSERT_EQ(info.backward_passes, info.iterations + info.line_search_failures + 1);
+    const int raised = expect_schedule_replayed(rec, s.lambda_decrease_alpha, s.lambda_increase_alpha);
+    if (variant == 0) {
+      EXPECT_GE(raised, 3);  // the first short steps (1/16, 1/16, 1/16, 1/32)
+    }
+    steps[variant] = info.iterations;
+    std::printf("[ quadrotor ] %s: %d accepted steps, %d of them raising lambda\n",
+                variant == 0 ? "step-length thresholds 1/2, 1/4" : "decrease after every step", info.iterations,
+                raised);
+  }
+  EXPECT_LT(steps[0], steps[1]);
+}
+
+TEST(Ilqr, RegularisationStepThresholdsAreValidated) {
+  const QuadProblem p = quad_problem();
+  const Quad quad;
+  for (const auto& [dec, inc] : {std::pair{1.0, 0.25}, std::pair{0.5, 0.75}, std::pair{0.5, -0.1},
+                                 std::pair{std::nan(""), 0.25}}) {
+    rtoc::IlqrSettings<double> s;
+    s.lambda_decrease_alpha = dec;
+    s.lambda_increase_alpha = inc;
+    EXPECT_EQ(s.validate(), Status::InvalidInput) << dec << " " << inc;
+    rtoc::IlqrSolver<QuadProblem, kQuadN> solver(p, s);
+    EXPECT_EQ(solver.solve(quad.hover_state(), std::vector<Eigen::Vector4d>(kQuadN, quad.hover_input())).status,
+              Status::InvalidInput);
+  }
+}
+
 // ==================================================== second-order (DDP) mode
 
 rtoc::IlqrSettings<double> second_order_settings(

@@ -59,7 +59,9 @@
 /// `lambda = max(lambda delta, lambda_min)`; decrease `delta = min(delta / f, 1/f)`,
 /// `lambda = lambda delta`, set to 0 below `lambda_min`. Increased after a failed
 /// factorisation (the backward pass is repeated) and after a failed line search (no
-/// step is taken); decreased after every accepted step. A factorisation that fails
+/// step is taken) and after an accepted step of length alpha <= lambda_increase_alpha
+/// (1/4); decreased after an accepted step with alpha > lambda_decrease_alpha (1/2, i.e.
+/// full steps), kept in between (Crocoddyl's step-length thresholds). A factorisation that fails
 /// because the unregularised Q_uu at the failing stage has a negative eigenvalue -s
 /// (second-order passes) raises lambda to at least 3 s at once (ControlHessian mode), the
 /// shift that makes that stage's Q_uu + lambda I positive definite with margin 2 s, instead
@@ -141,6 +143,13 @@ struct IlqrSettings {
   Scalar lambda_min = Scalar(1e-6);     ///< below it a decrease sets lambda to 0 (> 0)
   Scalar lambda_max = Scalar(1e10);     ///< above it the solve stops (> lambda_min)
   Scalar lambda_factor = Scalar(1.6);   ///< growth factor f of the schedule (> 1), Tassa 2012
+  /// An accepted step of length alpha > this decreases lambda (Crocoddyl's DDP
+  /// `th_stepdec` = 0.5: with halving, only full steps); [0, 1).
+  Scalar lambda_decrease_alpha = Scalar(0.5);
+  /// An accepted step of length alpha <= this increases lambda, as a failed line search
+  /// does (the quadratic model was trusted too far; Crocoddyl's later solvers use 0.25,
+  /// its DDP 0.01); steps in between keep it. [0, lambda_decrease_alpha]; 0 never.
+  Scalar lambda_increase_alpha = Scalar(0.25);
   RegularizationMode regularization = RegularizationMode::ControlHessian;  ///< see enum
   Scalar alpha_min = Scalar(1) / Scalar(1024);  ///< smallest line-search step, 2^-10 (0, 1]
   Scalar armijo = Scalar(0.1);          ///< sufficient-decrease fraction (0, 1), Crocoddyl's 0.1
@@ -158,7 +167,9 @@ struct IlqrSettings {
                       lambda_init >= Scalar(0) && lambda_min > Scalar(0) &&
                       lambda_max > lambda_min && std::isfinite(lambda_max) &&
                       lambda_init <= lambda_max && lambda_factor > Scalar(1) &&
-                      std::isfinite(lambda_factor) && alpha_min > Scalar(0) &&
+                      std::isfinite(lambda_factor) && lambda_decrease_alpha >= Scalar(0) &&
+                      lambda_decrease_alpha < Scalar(1) && lambda_increase_alpha >= Scalar(0) &&
+                      lambda_increase_alpha <= lambda_decrease_alpha && alpha_min > Scalar(0) &&
                       alpha_min <= Scalar(1) && armijo > Scalar(0) && armijo < Scalar(1) &&
                       infeasible_increase >= Scalar(1) && std::isfinite(infeasible_increase) &&
                       (dynamics_hessian == DynamicsHessian::GaussNewton ||
@@ -487,7 +498,12 @@ class IlqrSolver {
         std::swap(us_, us_try_);
         if (!feasible_ && log.alpha == Scalar(1)) feasible_ = true;  // full step closes every gap
         ++info_.iterations;
-        decrease_lambda();
+        if (log.alpha > settings_.lambda_decrease_alpha) {
+          decrease_lambda();
+        } else if (log.alpha <= settings_.lambda_increase_alpha) {
+          increase_lambda();
+          lambda_ = std::min(lambda_, settings_.lambda_max);  // the step was accepted: go on
+        }
         log.iteration = info_.iterations;
         log.cost = cost_;
         log.accepted = true;
