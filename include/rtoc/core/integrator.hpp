@@ -332,13 +332,16 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
 
   /// What `hessian()` needs from a step: the stage inputs y_1..y_4 and u, the state
   /// Jacobians A_2..A_4 of f at stages 2..4, and the blocks Yx = I + c_i dk_{i-1}/dx,
-  /// Yu = c_i dk_{i-1}/du of Z_2..Z_4 (see the file comment).
+  /// Yu = c_i dk_{i-1}/du of Z_2..Z_4 (see the file comment). A_i and Yx are stored
+  /// transposed: hessian() multiplies by A_i' and Yx' from the left, and a column-major
+  /// left operand is what a vectorised product reads (a transposed view makes it a dot
+  /// product per coefficient, 2.5x slower at 4 x 4).
   struct Tape {
-    State y[4];          ///< stage inputs y_1 = x, y_2, y_3, y_4
-    Input u;             ///< input of the step
-    StateJacobian a[3];  ///< df/dx at stages 2, 3, 4
-    StateJacobian yx[3]; ///< dy_i/dx = I + c_i dk_{i-1}/dx, stages 2, 3, 4
-    InputJacobian yu[3]; ///< dy_i/du = c_i dk_{i-1}/du, stages 2, 3, 4
+    State y[4];           ///< stage inputs y_1 = x, y_2, y_3, y_4
+    Input u;              ///< input of the step
+    StateJacobian at[3];  ///< (df/dx)' at stages 2, 3, 4
+    StateJacobian yxt[3]; ///< (dy_i/dx)' = I + c_i (dk_{i-1}/dx)', stages 2, 3, 4
+    InputJacobian yu[3];  ///< dy_i/du = c_i dk_{i-1}/du, stages 2, 3, 4
     /// The model's curvature at the four stages, when it records one (`Model::Curvature`,
     /// e.g. the cart-pole's): hessian() then contracts it without evaluating f's second
     /// derivatives again in every backward pass.
@@ -352,8 +355,8 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     for (int i = 0; i < 4; ++i) t.y[i] = State::Zero(nx);
     t.u = Input::Zero(nu);
     for (int i = 0; i < 3; ++i) {
-      t.a[i] = StateJacobian::Zero(nx, nx);
-      t.yx[i] = StateJacobian::Zero(nx, nx);
+      t.at[i] = StateJacobian::Zero(nx, nx);
+      t.yxt[i] = StateJacobian::Zero(nx, nx);
       t.yu[i] = InputJacobian::Zero(nx, nu);
     }
     return t;
@@ -379,7 +382,7 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
     // Z = [Yx Yu; 0 I] (xx, xu and uu blocks; ux = xu' at the end).
     w_[3] = (dt / 6) * v;
     for (int i = 2; i >= 0; --i) {  // w_{i+1} from w_{i+2}
-      yb_.noalias() = rec.a[i].transpose() * w_[i + 1];
+      yb_.noalias() = rec.at[i] * w_[i + 1];
       w_[i] = wv[2 - i] * v + wy[2 - i] * yb_;
     }
     for (int i = 0; i < 4; ++i) detail::hessian_contraction(m, rec.y[i], rec.u, rec.curvature[i], w_[i], m_[i]);
@@ -393,13 +396,13 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
       const auto mxx = m_[i + 1].template block<NX, NX>(0, 0, nx, nx);
       const auto mxu = m_[i + 1].template block<NX, NU>(0, nx, nx, nu);
       const auto muu = m_[i + 1].template block<NU, NU>(nx, nx, nu, nu);
-      const StateJacobian& yx = rec.yx[i];
+      const StateJacobian& yxt = rec.yxt[i];
       const InputJacobian& yu = rec.yu[i];
-      p_.noalias() = mxx * yx;
+      mul(p_, yxt, mxx);  // Yx' Mxx
       r_ = mxu;
       r_.noalias() += mxx * yu;
-      hxx.noalias() += yx.transpose() * p_;
-      hxu.noalias() += yx.transpose() * r_;
+      mul_add(hxx, p_, yxt.transpose());  // Yx' Mxx Yx (the right operand is read by coefficient)
+      mul_add(hxu, yxt, r_);
       huu += muu;
       huu.noalias() += yu.transpose() * r_;
       huu.noalias() += mxu.transpose() * yu;
@@ -477,9 +480,9 @@ class Rk4 : public detail::IntegratorBase<Model, Rk4<Model>> {
                               tape != nullptr ? &tape->curvature[i + 1] : static_cast<Curvature*>(nullptr));
       if (tape != nullptr) {
         tape->y[i + 1] = xs_;
-        tape->a[i] = a_;
-        tape->yx[i] = c[i] * dkx_[prev];
-        tape->yx[i].diagonal().array() += Scalar(1);
+        tape->at[i] = a_.transpose();
+        tape->yxt[i] = c[i] * dkx_[prev].transpose();
+        tape->yxt[i].diagonal().array() += Scalar(1);
         tape->yu[i] = c[i] * dku_[prev];
       }
       // dk_cur = A_i + c A_i dk_prev (and B_i + c A_i dk_prev^u)

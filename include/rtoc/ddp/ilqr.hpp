@@ -276,7 +276,7 @@ class IlqrSolver {
     lx_amb_ = zx; lxx_amb_ = SqMat<Scalar, NX>::Zero(nx_, nx_); lux_amb_ = Mat<Scalar, NU, NX>::Zero(nu_, nx_);
     vplus_ = zt; qx_ = zt; dx_ = zt; dxn_ = zt;
     va_ = zt2; qxx_ = zt2; tmp_dd_ = zt2;
-    vb_ = zb;
+    vb_ = zb; kt_ = zb; at_ = zt2; bt_ = zk;
     qu_ = zu; quk_ = zu; lbk_ = zu; ubk_ = zu; du_ = zu;
     quu_ = zu2; quu_r_ = zu2;
     qux_ = zk; qux_r_ = zk;
@@ -606,20 +606,24 @@ class IlqrSolver {
       const TangentMat& a = a_[k];
       const TangentInputMat& b = b_[k];
       const TangentMat& vxx = vxx_[k + 1];
+      // A', B' explicitly: a column-major left operand keeps the products below
+      // vectorised (a transposed view is a dot product per coefficient).
+      at_ = a.transpose();
+      bt_ = b.transpose();
       vplus_ = vx_[k + 1];
       if (!feasible_) vplus_.noalias() += vxx * gaps_[k + 1];
       qx_ = lx_[k];
-      qx_.noalias() += a.transpose() * vplus_;
+      qx_.noalias() += at_ * vplus_;
       qu_ = lu_[k];
-      qu_.noalias() += b.transpose() * vplus_;
+      qu_.noalias() += bt_ * vplus_;
       mul(va_, vxx, a);
       mul(vb_, vxx, b);
       qxx_ = lxx_[k];
-      mul_add(qxx_, a.transpose(), va_);
+      mul_add(qxx_, at_, va_);
       quu_ = luu_[k];
-      mul_add(quu_, b.transpose(), vb_);
+      mul_add(quu_, bt_, vb_);
       qux_ = lux_[k];
-      mul_add(qux_, b.transpose(), va_);
+      mul_add(qux_, bt_, va_);
       if (second_order()) {
         dynamics_curvature(k);
         qxx_ += hzz_.topLeftCorner(ndx_, ndx_);
@@ -673,23 +677,33 @@ class IlqrSolver {
         chol_.solve_in_place(kb);
         grad_norm_ = std::max(grad_norm_, Scalar(qu_.template lpNorm<Eigen::Infinity>()));
       }
-      // V update consistent with (k, K), unregularised Q's.
+      // V update consistent with (k, K), unregularised Q's:
+      // V_xx = Q_xx + K'Q_ux + Q_ux'K + K'Q_uu K = Q_xx + P + P', P = K'(Q_ux + Q_uu K / 2).
       quk_.noalias() = quu_ * kf;
       du_ = quk_ + qu_;
+      kt_ = kb.transpose();
       Tangent& vx = vx_[k];
       vx = qx_;
-      vx.noalias() += kb.transpose() * du_;
+      vx.noalias() += kt_ * du_;
       vx.noalias() += qux_.transpose() * kf;
-      TangentMat& v2 = vxx_[k];
-      mul(tmp_dd_, kb.transpose(), qux_);
-      v2 = qxx_ + tmp_dd_ + tmp_dd_.transpose();
-      mul(qux_r_, quu_, kb);  // reuse as Q_uu K
-      mul_add(v2, kb.transpose(), qux_r_);
-      symmetrize(v2);
+      qux_r_ = qux_;  // reuse as Q_ux + Q_uu K / 2
+      quu_r_ = Scalar(0.5) * quu_;
+      mul_add(qux_r_, quu_r_, kb);
+      mul(tmp_dd_, kt_, qux_r_);
+      symmetric_sum(qxx_, tmp_dd_, vxx_[k]);
       dv1_ += kf.dot(qu_);
       dv2_ += Scalar(0.5) * kf.dot(quk_);
     }
     return std::isfinite(dv1_) && std::isfinite(dv2_);
+  }
+
+  // v = (q + q') / 2 + p + p', written once per pair (i, j): symmetric by construction.
+  static void symmetric_sum(const TangentMat& q, const TangentMat& p, TangentMat& v) {
+    const Index n = q.rows();
+    for (Index j = 0; j < n; ++j) {
+      v(j, j) = q(j, j) + Scalar(2) * p(j, j);
+      for (Index i = j + 1; i < n; ++i) v(i, j) = v(j, i) = Scalar(0.5) * (q(i, j) + q(j, i)) + (p(i, j) + p(j, i));
+    }
   }
 
   // A stage's factorisation failed: record the shift -lambda_min(Q_uu) that the
@@ -836,7 +850,9 @@ class IlqrSolver {
   Mat<Scalar, NU, NX> lux_amb_;
   Tangent vplus_, qx_, dx_, dxn_;
   TangentMat va_, qxx_, tmp_dd_;
-  TangentInputMat vb_;
+  TangentInputMat vb_, kt_;
+  TangentMat at_;
+  GainMat bt_;
   Input qu_, quk_, lbk_, ubk_, du_;
   InputMat quu_, quu_r_;
   GainMat qux_, qux_r_;
