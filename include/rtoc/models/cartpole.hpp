@@ -114,26 +114,32 @@ struct CartPole {
   }
 
  private:
+  // One division per evaluation: 1 / (l D), from which 1 / D = l / (l D) (the divider
+  // is the slowest unit on this path; ten divisions per evaluation measured ~25 % of an
+  // RK4 step with Jacobians and curvature).
   void f_sc(const State& x, const Input& u, S s, S c, State& xdot) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
     const S thd = x(3);
     const S d = mc + mp * s * s;
+    const S ild = S(1) / (l * d), id = l * ild;
     xdot(0) = x(2);
     xdot(1) = thd;
-    xdot(2) = (u(0) + mp * s * (l * thd * thd + g * c)) / d;
-    xdot(3) = (-u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s) / (l * d);
+    xdot(2) = (u(0) + mp * s * (l * thd * thd + g * c)) * id;
+    xdot(3) = (-u(0) * c - mp * l * thd * thd * s * c - (mc + mp) * g * s) * ild;
   }
 
   // D, dD/dtheta and the numerators N1, N2 with their first derivatives (file comment),
-  // shared by jacobians_sc and hessian_contraction.
+  // shared by jacobians_sc and hessian_contraction; ild = 1 / (l D), id = 1 / D.
   struct Terms {
-    S d, dd, n1, n1_th, n1_thd, n2, n2_th, n2_thd;
+    S d, ild, id, dd, n1, n1_th, n1_thd, n2, n2_th, n2_thd;
   };
   Terms terms(const State& x, const Input& u, S s, S c) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
     const S thd = x(3);
     Terms t;
     t.d = mc + mp * s * s;
+    t.ild = S(1) / (l * t.d);
+    t.id = l * t.ild;
     t.dd = S(2) * mp * s * c;
     t.n1 = u(0) + mp * s * (l * thd * thd + g * c);
     t.n1_th = mp * l * c * thd * thd + mp * g * (c * c - s * s);
@@ -148,21 +154,20 @@ struct CartPole {
     jacobians_from(terms(x, u, s, c), c, fx, fu);
   }
 
+  // d(N / D) = (N' - (N / D) D') / D with N / D = N id.
   void jacobians_from(const Terms& t, S c, StateJacobian& fx, InputJacobian& fu) const noexcept {
-    const S l = pole_length;
-    const S d = t.d, dd = t.dd, n1 = t.n1, n1_th = t.n1_th, n1_thd = t.n1_thd;
-    const S n2 = t.n2, n2_th = t.n2_th, n2_thd = t.n2_thd;
+    const S id = t.id, ild = t.ild, dd = t.dd;
     fx.setZero();
     fx(0, 2) = S(1);
     fx(1, 3) = S(1);
-    fx(2, 1) = (n1_th * d - n1 * dd) / (d * d);
-    fx(2, 3) = n1_thd / d;
-    fx(3, 1) = (n2_th * d - n2 * dd) / (l * d * d);
-    fx(3, 3) = n2_thd / (l * d);
+    fx(2, 1) = (t.n1_th - t.n1 * id * dd) * id;
+    fx(2, 3) = t.n1_thd * id;
+    fx(3, 1) = (t.n2_th - t.n2 * id * dd) * ild;
+    fx(3, 3) = t.n2_thd * ild;
     fu(0) = S(0);
     fu(1) = S(0);
-    fu(2) = S(1) / d;
-    fu(3) = -c / (l * d);
+    fu(2) = id;
+    fu(3) = -c * ild;
   }
 
   // Second derivatives of q1 = pdd = N1 / D and q2 = l thetadd = N2 / D (docs/models.md):
@@ -171,7 +176,7 @@ struct CartPole {
   void curvature_from(const State& x, const Input& u, S s, S c, const Terms& t, Curvature& k) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity, w = x(3);
     const S c2 = c * c - s * s;  // cos(2 theta)
-    const S id = S(1) / t.d, d_tt = S(2) * mp * c2;  // d2D/dtheta2
+    const S id = t.id, d_tt = S(2) * mp * c2;  // d2D/dtheta2
     // second derivatives of N1 = u + mp s (l w^2 + g c) and N2 = -u c - mp l w^2 s c - (mc + mp) g s
     const S n1_tt = -mp * l * w * w * s - S(4) * mp * g * s * c;
     const S n1_tw = S(2) * mp * l * w * c, n1_ww = S(2) * mp * l * s;
@@ -182,15 +187,15 @@ struct CartPole {
     const S q1_t = (t.n1_th - q1 * d_t) * id, q2_t = (t.n2_th - q2 * d_t) * id;
     const S q1_w = t.n1_thd * id, q2_w = t.n2_thd * id;
     const S q1_u = id, q2_u = -c * id;
-    const S il = S(1) / l;  // thetadd = q2 / l
+    const S ild = t.ild;  // thetadd = q2 / l
     k.f2[0] = (n1_tt - S(2) * q1_t * d_t - q1 * d_tt) * id;
     k.f2[1] = (n1_tw - q1_w * d_t) * id;
     k.f2[2] = (-q1_u * d_t) * id;
     k.f2[3] = n1_ww * id;
-    k.f3[0] = (n2_tt - S(2) * q2_t * d_t - q2 * d_tt) * id * il;
-    k.f3[1] = (n2_tw - q2_w * d_t) * id * il;
-    k.f3[2] = (s - q2_u * d_t) * id * il;
-    k.f3[3] = n2_ww * id * il;
+    k.f3[0] = (n2_tt - S(2) * q2_t * d_t - q2 * d_tt) * ild;
+    k.f3[1] = (n2_tw - q2_w * d_t) * ild;
+    k.f3[2] = (s - q2_u * d_t) * ild;
+    k.f3[3] = n2_ww * ild;
   }
 };
 
