@@ -980,6 +980,41 @@ TEST(Ilqr, SecondOrderModeReachesTheGaussNewtonOptimumOfTheQuadrotor) {
 
 // ============================================================= allocation, statuses
 
+TEST(Ilqr, FullStepTrialLinearisationGivesTheBitsOfAFreshOne) {
+  // The exact mode linearises at an accepted full-step trial during its rollout. Reference:
+  // a second solver started from the converged inputs linearises there from scratch
+  // (plain rollout, then linearize()); with lambda = 0 in both (the first ends at 0 after
+  // its full steps) its single backward pass must reproduce the gains of the first
+  // solver's last pass bit for bit, and it must stop at once.
+  const auto p = cartpole_problem<double>(10.0);
+  const auto s = second_order_settings(rtoc::DynamicsHessian::Exact);
+  rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> first(p, s);
+  Recorder<double> rec;
+  first.set_callback(&Recorder<double>::record, &rec);
+  const std::vector<Eigen::Matrix<double, 1, 1>> u0(kCartPoleN, Eigen::Matrix<double, 1, 1>::Zero());
+  const auto& info = first.solve(Eigen::Vector4d::Zero(), u0);
+  ASSERT_EQ(info.status, Status::Success);
+  ASSERT_EQ(info.lambda, 0.0);
+  // the last two accepted steps are full: the last linearisation came from a trial
+  ASSERT_GE(rec.lines.size(), 2u);
+  ASSERT_EQ(rec.lines[rec.lines.size() - 1].alpha, 1.0);
+  ASSERT_EQ(rec.lines[rec.lines.size() - 2].alpha, 1.0);
+  auto s0 = s;
+  s0.lambda_init = 0;
+  rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> fresh(p, s0);
+  const auto& info2 = fresh.solve(Eigen::Vector4d::Zero(), first.inputs());
+  ASSERT_EQ(info2.status, Status::Success);
+  EXPECT_EQ(info2.iterations, 0);
+  EXPECT_EQ(info2.backward_passes, 1);
+  EXPECT_EQ(info2.cost, info.cost);
+  EXPECT_EQ(info2.expected_reduction, info.expected_reduction);
+  for (int k = 0; k < kCartPoleN; ++k) {
+    EXPECT_EQ(fresh.states()[k], first.states()[k]) << k;
+    EXPECT_EQ(fresh.feedback_gains()[k], first.feedback_gains()[k]) << k;
+    EXPECT_EQ(fresh.feedforward()[k], first.feedforward()[k]) << k;
+  }
+}
+
 TEST(Ilqr, SolveAllocatesNothingForFixedModelSizes) {
   const auto p = cartpole_problem<double>(3.0);
   rtoc::IlqrSolver<CartPoleProblem<double>, kCartPoleN> fixed(p);

@@ -51,6 +51,8 @@
 ///  forward(alpha): x^_0 = x0 (feasible) or x_0 (+) alpha d_0 (infeasible)
 ///                 u^_k = clamp(u_k + alpha k_k + K_k (x^_k (-) x_k), lower, upper)
 ///                 x^_{k+1} = F(x^_k, u^_k) (+) (alpha - 1) d_{k+1}
+///                 (Exact mode, alpha = 1 after an accepted full step: F's Jacobians and tape
+///                  at the trial too, swapped in as the next linearisation if it is accepted)
 ///  accept when J - J^ >= armijo * (-dJ(alpha))  (or, infeasible with -dJ < 0,
 ///                 J - J^ >= infeasible_increase * (-dJ(alpha)));  alpha = 1, 1/2, ... >= alpha_min
 ///  converged when feasible and -dV1 <= tolerance (1 + |J|)
@@ -285,8 +287,12 @@ class IlqrSolver {
     if (settings.dynamics_hessian == DynamicsHessian::FiniteDifference)
       djac_.assign(n, JacobianDifferences::Zero(ndx_, (ndx_ + nu_) * (ndx_ + nu_)));
     if constexpr (kExactHessian) {
-      if (settings.dynamics_hessian == DynamicsHessian::Exact)
+      if (settings.dynamics_hessian == DynamicsHessian::Exact) {
         tapes_.assign(n, problem_.integrator.make_tape());
+        tapes_try_.assign(n, problem_.integrator.make_tape());
+        a_try_.assign(n, zt2);
+        b_try_.assign(n, zb);
+      }
     }
   }
 
@@ -439,6 +445,7 @@ class IlqrSolver {
     for (Index k = 0; k < n_; ++k) k_[k].setZero();
     lambda_ = settings_.lambda_init;
     delta_ = Scalar(1);
+    full_step_ = false;
     shift_ = Scalar(0);
     Status status = Status::MaxIterations;
     if (!linearize()) return fail(Status::NumericalFailure);
@@ -478,11 +485,16 @@ class IlqrSolver {
       log.gap_norm = gap_norm_;
       log.cost = cost_;
       bool accepted = false;
+      bool linearized = false;
       for (Scalar alpha(1); alpha >= settings_.alpha_min; alpha *= Scalar(0.5)) {
         const Scalar expected = -(alpha * dv1_ + alpha * alpha * dv2_);
         log.expected_reduction = expected;
         Scalar j_try(0);
-        if (!forward(alpha, j_try)) continue;
+        // After a full step the next full step is likely accepted too: its rollout then
+        // records the linearisation at the trial (exact mode, where that is the
+        // costliest part of an iteration; same values as linearize() would compute).
+        linearized = alpha == Scalar(1) && full_step_ && exact_hessian();
+        if (!forward(alpha, j_try, linearized)) continue;
         const Scalar actual = cost_ - j_try;
         if ((expected >= Scalar(0) && actual >= settings_.armijo * expected) ||
             (!feasible_ && expected < Scalar(0) && actual >= settings_.infeasible_increase * expected)) {
@@ -496,6 +508,12 @@ class IlqrSolver {
       if (accepted) {
         std::swap(xs_, xs_try_);
         std::swap(us_, us_try_);
+        full_step_ = log.alpha == Scalar(1);
+        if (linearized) {
+          std::swap(a_, a_try_);
+          std::swap(b_, b_try_);
+          std::swap(tapes_, tapes_try_);
+        }
         if (!feasible_ && log.alpha == Scalar(1)) feasible_ = true;  // full step closes every gap
         ++info_.iterations;
         if (log.alpha > settings_.lambda_decrease_alpha) {
@@ -508,7 +526,7 @@ class IlqrSolver {
         log.cost = cost_;
         log.accepted = true;
         if (callback_ != nullptr) callback_(log, user_);
-        if (!linearize()) {
+        if (!linearize(linearized)) {
           status = Status::NumericalFailure;
           break;
         }
@@ -540,7 +558,7 @@ class IlqrSolver {
 
   // ------------------------------------------------------------ linearise
   // Dynamics Jacobians, gaps (when infeasible), cost and its tangent derivatives.
-  bool linearize() {
+  bool linearize(bool have_dynamics = false) {
     const Cost& cost = problem_.cost;
     Scalar j(0);
     gap_norm_ = Scalar(0);
@@ -549,7 +567,7 @@ class IlqrSolver {
       gap_norm_ = gaps_[0].template lpNorm<Eigen::Infinity>();
     }
     for (Index k = 0; k < n_; ++k) {
-      if (!linearize_dynamics(k)) return false;
+      if (!have_dynamics && !linearize_dynamics(k)) return false;
       if (!feasible_) {
         Manifold::difference(xs_[k + 1], xnext_, gaps_[k + 1]);
         gap_norm_ = std::max(gap_norm_, Scalar(gaps_[k + 1].template lpNorm<Eigen::Infinity>()));
@@ -797,7 +815,7 @@ class IlqrSolver {
   }
 
   // ---------------------------------------------------------- forward pass
-  bool forward(Scalar alpha, Scalar& j_out) {
+  bool forward(Scalar alpha, Scalar& j_out, bool linearize_trial = false) {
     const Cost& cost = problem_.cost;
     if (feasible_ || alpha == Scalar(1)) {
       xs_try_[0] = x0_;
@@ -813,7 +831,7 @@ class IlqrSolver {
       u.noalias() += kk_[k] * dx_;
       u = u.cwiseMax(problem_.lower).cwiseMin(problem_.upper);
       j += cost.stage(k, xs_try_[k], u);
-      if (problem_.integrator.step(xs_try_[k], u, xnext_) != Status::Success) return false;
+      if (!trial_step(k, u, linearize_trial)) return false;
       if (feasible_ || alpha == Scalar(1)) {
         xs_try_[k + 1] = xnext_;  // full step: the nonlinear rollout closes every gap
       } else {
@@ -824,6 +842,18 @@ class IlqrSolver {
     j += cost.terminal(xs_try_[n_]);
     j_out = j;
     return std::isfinite(j);
+  }
+
+  // x^_{k+1} (before the gap correction) into xnext_; with the Jacobians and tape into
+  // the trial buffers when asked (exact mode).
+  bool trial_step(Index k, const Input& u, bool linearize_trial) {
+    if constexpr (kExactHessian) {
+      if (linearize_trial)
+        return problem_.integrator.step_tangent(xs_try_[k], u, xnext_, a_try_[k], b_try_[k],
+                                                tapes_try_[std::size_t(k)]) == Status::Success;
+    }
+    (void)linearize_trial;
+    return problem_.integrator.step(xs_try_[k], u, xnext_) == Status::Success;
   }
 
   Problem problem_;
@@ -870,6 +900,11 @@ class IlqrSolver {
   // DynamicsHessian::Exact: the integrator's record of each stage's step (Rk4::Tape)
   static constexpr bool kExactHessian = detail::integrator_has_exact_hessian<Integrator>::value;
   std::vector<typename detail::TapeOf<Integrator>::type> tapes_;  ///< allocated only for Exact
+  // Exact mode: the full-step trial's linearisation, swapped in when it is accepted
+  std::vector<typename detail::TapeOf<Integrator>::type> tapes_try_;
+  std::vector<TangentMat> a_try_;
+  std::vector<TangentInputMat> b_try_;
+  bool full_step_ = false;  ///< the last accepted step was a full step
   // iteration state
   Scalar cost_ = Scalar(0), dv1_ = Scalar(0), dv2_ = Scalar(0), grad_norm_ = Scalar(0);
   Scalar gap_norm_ = Scalar(0), lambda_ = Scalar(0), delta_ = Scalar(1);
