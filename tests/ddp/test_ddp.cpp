@@ -840,6 +840,55 @@ TEST(Ilqr, ShortAcceptedStepsRaiseTheRegularisationAndFullStepsLowerIt) {
   EXPECT_LT(steps[0], steps[1]);
 }
 
+// The quadrotor's cost, counting the stage evaluations and declaring itself nonnegative
+// or not (the latter runs every trial rollout to the end).
+template <bool Nonnegative>
+struct CountingQuadCost : QuadCost {
+  using QuadCost::QuadCost;
+  explicit CountingQuadCost(const QuadCost& c) : QuadCost(c) {}
+  mutable long stage_calls = 0;
+  double stage(Index k, const Quad::State& x, const Eigen::Vector4d& u) const {
+    ++stage_calls;
+    return QuadCost::stage(k, x, u);
+  }
+  bool nonnegative() const noexcept { return Nonnegative; }
+};
+
+template <bool Nonnegative>
+std::pair<Recorder<double>, long> counted_quad_solve() {
+  using Cost = CountingQuadCost<Nonnegative>;
+  using Problem = rtoc::DdpProblem<rtoc::Rk4<Quad>, Cost>;
+  const QuadProblem q = quad_problem();
+  const Problem p = rtoc::make_ddp_problem(q.integrator, Cost(q.cost), q.lower, q.upper);
+  rtoc::IlqrSolver<Problem, kQuadN> solver(p);
+  Recorder<double> rec;
+  solver.set_callback(&Recorder<double>::record, &rec);
+  const Quad quad;
+  EXPECT_EQ(solver.solve(quad.hover_state(Quad::V3(0, 0, 1)), std::vector<Eigen::Vector4d>(kQuadN, quad.hover_input()))
+                .status,
+            Status::Success);
+  return {rec, solver.problem().cost.stage_calls};
+}
+
+TEST(Ilqr, NonnegativeCostStopsRejectedTrialsEarlyWithTheSameIterates) {
+  // Reference: the same cost declaring itself not nonnegative, whose trials all run to the
+  // end. The iterates (every logged cost, alpha and reduction) must agree bit for bit, and
+  // the early stop must have saved stage evaluations (the quadrotor's rejected trials pass
+  // the acceptable cost ~20 stages into 40, measured).
+  const auto [early, early_calls] = counted_quad_solve<true>();
+  const auto [full, full_calls] = counted_quad_solve<false>();
+  ASSERT_EQ(early.lines.size(), full.lines.size());
+  for (std::size_t i = 0; i < early.lines.size(); ++i) {
+    EXPECT_EQ(early.lines[i].cost, full.lines[i].cost) << i;
+    EXPECT_EQ(early.lines[i].alpha, full.lines[i].alpha) << i;
+    EXPECT_EQ(early.lines[i].actual_reduction, full.lines[i].actual_reduction) << i;
+    EXPECT_EQ(early.lines[i].lambda, full.lines[i].lambda) << i;
+  }
+  EXPECT_LT(early_calls, full_calls);
+  std::printf("[ quadrotor ] stage cost evaluations with the early stop %ld, without %ld\n", early_calls,
+              full_calls);
+}
+
 TEST(Ilqr, RegularisationStepThresholdsAreValidated) {
   const QuadProblem p = quad_problem();
   const Quad quad;

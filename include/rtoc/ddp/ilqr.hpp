@@ -55,6 +55,8 @@
 ///                  at the trial too, swapped in as the next linearisation if it is accepted)
 ///  accept when J - J^ >= armijo * (-dJ(alpha))  (or, infeasible with -dJ < 0,
 ///                 J - J^ >= infeasible_increase * (-dJ(alpha)));  alpha = 1, 1/2, ... >= alpha_min
+///                 (a cost with nonnegative() stops a trial once its partial sum is past
+///                  the acceptable J^; a feasible trial with -dJ < 0 is not rolled out)
 ///  converged when feasible and -dV1 <= tolerance (1 + |J|)
 /// ```
 /// Regularisation schedule (Tassa et al. 2012): increase `delta = max(delta f, f)`,
@@ -123,6 +125,17 @@ template <typename I>
 struct integrator_has_exact_hessian<I, std::void_t<decltype(I::has_exact_hessian), typename I::Tape>>
     : std::bool_constant<I::has_exact_hessian> {};
 struct NoTape {};
+template <typename C, typename = void>
+struct has_nonnegative : std::false_type {};
+template <typename C>
+struct has_nonnegative<C, std::void_t<decltype(std::declval<const C&>().nonnegative())>> : std::true_type {};
+/// The cost's optional `bool nonnegative() const` (every l_k, l_N >= 0), else false.
+template <typename C>
+bool cost_is_nonnegative(const C& c) {
+  if constexpr (has_nonnegative<C>::value) return c.nonnegative();
+  (void)c;
+  return false;
+}
 template <typename I, bool = integrator_has_exact_hessian<I>::value>
 struct TapeOf {
   using type = NoTape;
@@ -494,7 +507,13 @@ class IlqrSolver {
         // records the linearisation at the trial (exact mode, where that is the
         // costliest part of an iteration; same values as linearize() would compute).
         linearized = alpha == Scalar(1) && full_step_ && exact_hessian();
-        if (!forward(alpha, j_try, linearized)) continue;
+        // Largest trial cost the test below can accept; none for a predicted increase of
+        // a feasible iterate (no rollout then).
+        Scalar limit;
+        if (expected >= Scalar(0)) limit = cost_ - settings_.armijo * expected;
+        else if (!feasible_) limit = cost_ - settings_.infeasible_increase * expected;
+        else continue;
+        if (!forward(alpha, j_try, linearized, rejection_bound(limit))) continue;
         const Scalar actual = cost_ - j_try;
         if ((expected >= Scalar(0) && actual >= settings_.armijo * expected) ||
             (!feasible_ && expected < Scalar(0) && actual >= settings_.infeasible_increase * expected)) {
@@ -815,7 +834,19 @@ class IlqrSolver {
   }
 
   // ---------------------------------------------------------- forward pass
-  bool forward(Scalar alpha, Scalar& j_out, bool linearize_trial = false) {
+  // With a cost whose terms are all >= 0, a trial whose partial sum passes this bound
+  // cannot be accepted: `limit` plus a margin of 16 eps (|J| + |limit|), so that the
+  // rounding of the two forms of the acceptance test never decides. +inf otherwise.
+  Scalar rejection_bound(Scalar limit) const {
+    if (!detail::cost_is_nonnegative(problem_.cost)) return std::numeric_limits<Scalar>::infinity();
+    return limit + Scalar(16) * std::numeric_limits<Scalar>::epsilon() * (std::abs(cost_) + std::abs(limit));
+  }
+
+  // Rollout of the trial alpha; false when a step fails or, nonnegative costs only, as
+  // soon as the partial cost exceeds `bound` (the trial would be rejected: the rest of the
+  // rollout is skipped).
+  bool forward(Scalar alpha, Scalar& j_out, bool linearize_trial = false,
+               Scalar bound = std::numeric_limits<Scalar>::infinity()) {
     const Cost& cost = problem_.cost;
     if (feasible_ || alpha == Scalar(1)) {
       xs_try_[0] = x0_;
@@ -831,6 +862,7 @@ class IlqrSolver {
       u.noalias() += kk_[k] * dx_;
       u = u.cwiseMax(problem_.lower).cwiseMin(problem_.upper);
       j += cost.stage(k, xs_try_[k], u);
+      if (j > bound) return false;
       if (!trial_step(k, u, linearize_trial)) return false;
       if (feasible_ || alpha == Scalar(1)) {
         xs_try_[k + 1] = xnext_;  // full step: the nonlinear rollout closes every gap

@@ -19,6 +19,9 @@
 ///   Scalar terminal(const State& x) const;
 ///   Scalar terminal_derivatives(const State& x, StateVec& lx, StateMat& lxx) const;
 ///   Status validate(Index horizon) const;   // InvalidInput for bad data, no allocation for fixed sizes
+///   bool nonnegative() const;   // optional: every l_k and l_N >= 0 for all arguments once
+///                               // validate() passed (the line search may then stop a trial
+///                               // rollout whose partial cost already rejects it)
 /// \endcode
 /// The Gauss–Newton iLQR requires `[l_xx l_ux'; l_ux l_uu]` positive semi-definite.
 
@@ -112,6 +115,10 @@ class QuadraticTrackingCost {
       if (!all_finite(u)) return Status::InvalidInput;
     return Status::Success;
   }
+
+  /// \brief True: with weights that pass validate() (PSD up to its rounding tolerance)
+  /// every term is >= 0, up to rounding of the order of eps |W| |x - xref|^2.
+  constexpr bool nonnegative() const noexcept { return true; }
 
   /// \brief Running cost l_k(x, u).
   Scalar stage(Index k, const State& x, const Input& u) const {

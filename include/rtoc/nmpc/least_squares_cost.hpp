@@ -164,6 +164,8 @@ class LinearLeastSquaresCost {
     if (!all_finite(vx_) || !all_finite(vu_) || !all_finite(vxn_)) return Status::InvalidInput;
     return ref_.validate(horizon);
   }
+  /// \brief True: `r' W r >= 0` with the PSD weights validate() requires (up to rounding).
+  constexpr bool nonnegative() const noexcept { return true; }
 
   /// \brief Running cost l_k(x, u).
   Scalar stage(Index k, const State& x, const Input& u) const {
@@ -303,6 +305,8 @@ class NonlinearLeastSquaresCost {
   /// \brief Success, or InvalidInput for non-finite references, weights that are not
   /// symmetric PSD, or per-stage data whose length differs from the horizon. Allocation-free.
   Status validate(Index horizon) const { return ref_.validate(horizon); }
+  /// \brief True: `r' W r >= 0` with the PSD weights validate() requires (up to rounding).
+  constexpr bool nonnegative() const noexcept { return true; }
 
   /// \brief Running cost l_k(x, u) (evaluates the output map with its Jacobians).
   Scalar stage(Index k, const State& x, const Input& u) const {
