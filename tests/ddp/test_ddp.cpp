@@ -1232,7 +1232,11 @@ void check_regularisation_jump() {
                   rtoc::Mat<double, 1, 1>::Constant(25), rtoc::Vec<double, 1>::Constant(-1), In::Zero());
   const Problem p = rtoc::make_ddp_problem(rtoc::Euler<Model>(Model{}, 0.1), cost);
   rtoc::IlqrSolver<Problem, 5> solver(p, second_order_settings(rtoc::DynamicsHessian::Exact), 5);
-  const auto& info = solver.solve(rtoc::Vec<double, 1>::Zero(), std::vector<In>(5, In::Zero()));
+  const std::vector<In> u0(5, In::Zero());
+  // The failed pass and the jump (for NU = 2 a fixed-size eigenvalue solver) allocate nothing.
+  rtoc::testing::AllocationScope scope;
+  const auto& info = solver.solve(rtoc::Vec<double, 1>::Zero(), u0);
+  EXPECT_EQ(scope.allocations(), 0u);
   EXPECT_EQ(info.status, Status::Success);
   EXPECT_EQ(info.backward_passes, 2);
   EXPECT_EQ(info.iterations, 0);
