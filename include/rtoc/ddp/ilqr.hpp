@@ -507,16 +507,14 @@ class IlqrSolver {
         // records the linearisation at the trial (exact mode, where that is the
         // costliest part of an iteration; same values as linearize() would compute).
         linearized = alpha == Scalar(1) && full_step_ && exact_hessian();
-        // Largest trial cost the test below can accept; none for a predicted increase of
-        // a feasible iterate (no rollout then).
-        Scalar limit;
-        if (expected >= Scalar(0)) limit = cost_ - settings_.armijo * expected;
-        else if (!feasible_) limit = cost_ - settings_.infeasible_increase * expected;
-        else continue;
-        if (!forward(alpha, j_try, linearized, rejection_bound(limit))) continue;
+        // Acceptance: J - J^ >= c (-dJ), c = armijo for a predicted decrease, else (an
+        // infeasible iterate) infeasible_increase; a feasible iterate predicting an
+        // increase is not rolled out. The largest acceptable trial cost bounds the rollout.
+        if (expected < Scalar(0) && feasible_) continue;
+        const Scalar c = expected >= Scalar(0) ? settings_.armijo : settings_.infeasible_increase;
+        if (!forward(alpha, j_try, linearized, rejection_bound(cost_ - c * expected))) continue;
         const Scalar actual = cost_ - j_try;
-        if ((expected >= Scalar(0) && actual >= settings_.armijo * expected) ||
-            (!feasible_ && expected < Scalar(0) && actual >= settings_.infeasible_increase * expected)) {
+        if (actual >= c * expected) {
           accepted = true;
           log.alpha = alpha;
           log.actual_reduction = actual;

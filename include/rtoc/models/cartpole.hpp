@@ -131,14 +131,14 @@ struct CartPole {
   // D, dD/dtheta and the numerators N1, N2 with their first derivatives (file comment),
   // shared by jacobians_sc and hessian_contraction; ild = 1 / (l D), id = 1 / D.
   struct Terms {
-    S d, ild, id, dd, n1, n1_th, n1_thd, n2, n2_th, n2_thd;
+    S ild, id, dd, n1, n1_th, n1_thd, n2, n2_th, n2_thd;
   };
   Terms terms(const State& x, const Input& u, S s, S c) const noexcept {
     const S mc = cart_mass, mp = pole_mass, l = pole_length, g = gravity;
     const S thd = x(3);
     Terms t;
-    t.d = mc + mp * s * s;
-    t.ild = S(1) / (l * t.d);
+    const S d = mc + mp * s * s;
+    t.ild = S(1) / (l * d);
     t.id = l * t.ild;
     t.dd = S(2) * mp * s * c;
     t.n1 = u(0) + mp * s * (l * thd * thd + g * c);
