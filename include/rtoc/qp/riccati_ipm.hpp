@@ -17,7 +17,7 @@
 ///     k = N-1..0:  PA = P_{k+1} A,  PB = P_{k+1} B                  (pa, pb)
 ///                  Re = Rt + B'PB = L L'                             (re, llt: Cholesky, else NotPositiveDefinite)
 ///                  Ge = St + B'PA,  K_k = -Re^{-1} Ge                (ge, K)
-///                  P_k = Qt + A'PA + Ge'K_k,  symmetrised            (skipped at k = 0 when x0 fixed)
+///                  P_k = Qt + A'PA + K_k'Ge,  symmetrised            (skipped at k = 0 when x0 fixed)
 ///     free x0:     P_0 = L0 L0'                                      (llt0)
 ///   solve:      p_N = hx_N
 ///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
@@ -54,17 +54,22 @@ class RiccatiBackend {
   using StateMat = SqMat<Scalar, NX>;                      ///< nx x nx
 
   /// Per-stage factor data (names of the file comment's math-to-code map).
+  /// `at`, `bt`, `kt` are A', B', K' stored column-major: the recursion multiplies by
+  /// them from the left, and a transposed view there makes a small fixed-size product a
+  /// dot product per coefficient (4 x 4: 2.5x slower than with the explicit transpose).
   struct StageFactor {
-    StateMat P, pa;
-    Mat<Scalar, NX, NU> pb;
+    StateMat P, pa, at;
+    Mat<Scalar, NX, NU> pb, kt;
     SqMat<Scalar, NU> re;
-    GainMat ge, K;
+    GainMat ge, K, bt;
     Vec<Scalar, NU> kff, g;
     Vec<Scalar, NX> p, w;
     Eigen::LLT<SqMat<Scalar, NU>, Eigen::Lower> llt;
     explicit StageFactor(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU))
-        : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), pb(Mat<Scalar, NX, NU>::Zero(nx, nu)),
+        : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), at(StateMat::Zero(nx, nx)),
+          pb(Mat<Scalar, NX, NU>::Zero(nx, nu)), kt(Mat<Scalar, NX, NU>::Zero(nx, nu)),
           re(SqMat<Scalar, NU>::Zero(nu, nu)), ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
+          bt(GainMat::Zero(nu, nx)),
           kff(Vec<Scalar, NU>::Zero(nu)), g(Vec<Scalar, NU>::Zero(nu)), p(Vec<Scalar, NX>::Zero(nx)),
           w(Vec<Scalar, NX>::Zero(nx)), llt(nu) {
       // A valid factorisation from the start: Eigen's LLT(n) leaves its info flag
@@ -99,14 +104,16 @@ class RiccatiBackend {
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StateMat& P1 = f_[size_t(k + 1)].P;
+      f.at = s.A.transpose();
+      f.bt = s.B.transpose();
       mul(f.pa, P1, s.A);
       mul(f.pb, P1, s.B);
       f.re = s.R;
       f.re.diagonal() += w.wu;
       f.re.diagonal().array() += reg;
-      mul_add(f.re, s.B.transpose(), f.pb);
+      mul_add(f.re, f.bt, f.pb);
       f.ge = s.S;
-      mul_add(f.ge, s.B.transpose(), f.pa);
+      mul_add(f.ge, f.bt, f.pa);
       if constexpr (NG != 0) {
         if (qp.ng() > 0) {
           gd_ = w.wg.asDiagonal() * s.D;
@@ -119,12 +126,13 @@ class RiccatiBackend {
         return Status::NotPositiveDefinite;
       f.K = -f.ge;
       llt_solve_in_place(f.llt.matrixLLT(), f.K);
+      f.kt = f.K.transpose();
       if (k == 0 && x0_fixed) break;
       f.P = s.Q;
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
-      mul_add(f.P, s.A.transpose(), f.pa);
-      mul_add(f.P, f.ge.transpose(), f.K);
+      mul_add(f.P, f.at, f.pa);
+      mul_add(f.P, f.kt, f.ge);  // K'Ge = Ge'K = -Ge' Re^-1 Ge (symmetric)
       symmetrize(f.P);
     }
     if (!x0_fixed) {
@@ -154,20 +162,19 @@ class RiccatiBackend {
     f_[size_t(n_)].p = work[size_t(n_)].hx;
     for (Index k = n_ - 1; k >= 0; --k) {
       before(k);
-      const auto& s = qp[k];
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StageFactor& f1 = f_[size_t(k + 1)];
       f.w = f1.p;
       mul_add(f.w, f1.P, w.rb);
       f.g = w.hu;
-      mul_add(f.g, s.B.transpose(), f.w);
+      mul_add(f.g, f.bt, f.w);
       f.kff = -f.g;
       llt_solve_in_place(f.llt.matrixLLT(), f.kff);
       if (k == 0 && x0_fixed) break;
       f.p = w.hx;
-      mul_add(f.p, s.A.transpose(), f.w);
-      mul_add(f.p, f.K.transpose(), f.g);
+      mul_add(f.p, f.at, f.w);
+      mul_add(f.p, f.kt, f.g);
     }
     Work& w0 = work[0];
     if (x0_fixed) {
