@@ -9,6 +9,7 @@
 #include "rtoc/core/allocation_counter.hpp"
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/linalg.hpp"
+#include "rtoc/core/small_kernels.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
 #include "rtoc/core/version.hpp"
@@ -89,6 +90,98 @@ TEST(Symmetrize, AveragesOffDiagonalInPlace) {
   const Eigen::MatrixXd e2 = 0.5 * (big.topLeftCorner(4, 4) + big.topLeftCorner(4, 4).transpose());
   rtoc::symmetrize(big.topLeftCorner(4, 4));
   EXPECT_EQ(Eigen::MatrixXd(big.topLeftCorner(4, 4)), e2);
+}
+
+// Register-blocked kernels against the product evaluated in long double, for every shape
+// class they handle: multiples of the panel width and not, one row or column, the
+// 16 x 16 limit, and shapes that fall back to Eigen's product (Dynamic, 17 rows).
+// Tolerance: K multiply-adds in double differ from the long-double sum by at most
+// ~K eps sum_p |L_ip R_pj| (standard dot-product bound); 2 K eps of that bound is used.
+template <int M, int K, int C>
+void check_product_kernels() {
+  using LM = Eigen::Matrix<double, M, K>;
+  using RM = Eigen::Matrix<double, K, C>;
+  using DM = Eigen::Matrix<double, M, C>;
+  const LM l = LM::Random();
+  const RM r = RM::Random();
+  const DM d0 = DM::Random();
+  using LD = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
+  const LD exact = l.template cast<long double>() * r.template cast<long double>();
+  const DM bound = l.cwiseAbs() * r.cwiseAbs();
+  const double tol_scale = 2.0 * K * std::numeric_limits<double>::epsilon();
+  DM d = d0;
+  rtoc::kernels::product<false>(d, l, r);
+  DM d_add = d0;
+  rtoc::kernels::product<true>(d_add, l, r);
+  for (int j = 0; j < C; ++j)
+    for (int i = 0; i < M; ++i) {
+      const double tol = tol_scale * (bound(i, j) + 1e-300);
+      EXPECT_NEAR(d(i, j), double(exact(i, j)), tol) << M << "x" << K << "x" << C << " (" << i << "," << j << ")";
+      EXPECT_NEAR(d_add(i, j), double(exact(i, j) + d0(i, j)), tol + 2 * std::numeric_limits<double>::epsilon() *
+                                                                               std::abs(d0(i, j)))
+          << "add " << M << "x" << K << "x" << C;
+    }
+  if constexpr (C == 1) {
+    DM y = d0, y_add = d0;
+    rtoc::kernels::matvec<false>(y, l, r);
+    rtoc::kernels::matvec<true>(y_add, l, r);
+    for (int i = 0; i < M; ++i) {
+      const double tol = tol_scale * (bound(i, 0) + 1e-300);
+      EXPECT_NEAR(y(i), double(exact(i, 0)), tol) << "matvec " << M << "x" << K;
+      EXPECT_NEAR(y_add(i), double(exact(i, 0) + d0(i)), tol + 2 * std::numeric_limits<double>::epsilon() * std::abs(d0(i)))
+          << "matvec add " << M << "x" << K;
+    }
+  }
+}
+
+TEST(SmallKernels, ProductsAgreeWithTheLongDoubleProduct) {
+  check_product_kernels<12, 12, 12>();
+  check_product_kernels<12, 12, 4>();
+  check_product_kernels<4, 12, 12>();
+  check_product_kernels<12, 4, 12>();
+  check_product_kernels<4, 4, 1>();
+  check_product_kernels<5, 7, 3>();
+  check_product_kernels<13, 9, 11>();
+  check_product_kernels<16, 16, 16>();
+  check_product_kernels<17, 6, 5>();   // above the kernels' limit: Eigen's product
+  check_product_kernels<12, 12, 1>();  // matvec, K a multiple of 4
+  check_product_kernels<16, 9, 1>();   // matvec, remainder loop
+  check_product_kernels<3, 8, 1>();
+}
+
+// product_lower writes the lower triangle of D + L R (and nothing above the diagonal at
+// fixed sizes); mirror_lower then gives the symmetric matrix. Reference: A'PA for a
+// random symmetric P in long double, same tolerance rule as above.
+template <int NX>
+void check_lower_kernel() {
+  using SM = Eigen::Matrix<double, NX, NX>;
+  const SM a = SM::Random();
+  SM p = SM::Random();
+  p = (p + p.transpose()).eval();
+  const SM pa = p * a;
+  const SM at = a.transpose();
+  SM d = SM::Random();
+  d = (d + d.transpose()).eval();
+  const SM d0 = d;
+  rtoc::kernels::product_lower(d, at, pa);
+  using LD = Eigen::Matrix<long double, NX, NX>;
+  const LD exact = d0.template cast<long double>() + at.template cast<long double>() * pa.template cast<long double>();
+  const SM bound = at.cwiseAbs() * pa.cwiseAbs() + d0.cwiseAbs();
+  const double tol_scale = 2.0 * (NX + 1) * std::numeric_limits<double>::epsilon();
+  for (int j = 0; j < NX; ++j)
+    for (int i = j; i < NX; ++i) EXPECT_NEAR(d(i, j), double(exact(i, j)), tol_scale * bound(i, j)) << NX;
+  if (NX > 4) {  // the strict upper triangle of a row panel below the first is not written
+    EXPECT_EQ(d(0, NX - 1), d0(0, NX - 1)) << NX;
+  }
+  rtoc::kernels::mirror_lower(d);
+  EXPECT_EQ(d, d.transpose().eval()) << NX;  // exact copies
+}
+
+TEST(SmallKernels, LowerTriangleOfASymmetricProduct) {
+  check_lower_kernel<4>();
+  check_lower_kernel<7>();
+  check_lower_kernel<12>();
+  check_lower_kernel<16>();
 }
 
 // Cholesky against Eigen's plain LLT and a direct solve on an SPD matrix.
