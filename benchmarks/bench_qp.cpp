@@ -219,6 +219,10 @@ void riccati_pass(benchmark::State& st, const Qp<NX, NU, N>& qp) {
   using Work = typename Backend::Work;
   Backend backend(N, NX, NU, 0);
   rtoc::StageArray<Work, N> work;
+  for (rtoc::Index k = 0; k < N; ++k) {  // A', B': set by the IPM's setup() once per solve
+    work[size_t(k)].at = qp[k].A.transpose();
+    work[size_t(k)].bt = qp[k].B.transpose();
+  }
   for (auto& w : work) {
     w.wu.setConstant(1.0);
     w.hx.setOnes();

@@ -78,6 +78,7 @@
 
 #include "rtoc/core/checks.hpp"
 #include "rtoc/core/linalg.hpp"
+#include "rtoc/core/small_kernels.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
 #include "rtoc/qp/ocp_qp.hpp"
@@ -158,11 +159,15 @@ struct OcpIpmIterate {
 
 /// Per-stage workspace shared between the IPM and its Newton backend.
 /// Backend inputs: `wx, wu, wg` (diagonal barrier additions on x, u and general rows),
-/// `hx, hu` (right-hand side: modified stationarity residuals), `rb` (dynamics residual).
+/// `hx, hu` (right-hand side: modified stationarity residuals), `rb` (dynamics residual),
+/// `at, bt` (A', B' of the stage, set once per solve by setup(): products with a transposed
+/// left operand run as one dot product per coefficient; stage N: unused).
 /// Backend outputs: `dx, du, dpi`.
 template <typename Scalar, int NX, int NU, int NG>
 struct OcpIpmWork {
   static constexpr int NC = ocp_rows(NX, NU, NG);
+  SqMat<Scalar, NX> at;                             // A'
+  Mat<Scalar, NU, NX> bt;                           // B'
   Vec<Scalar, NX> wx, hx, rx, rb, dx, dpi, cx;
   Vec<Scalar, NU> wu, hu, ru, du, cu;
   Vec<Scalar, NG> wg, hg, vg;                       // hg, vg: general-row scratch
@@ -176,7 +181,8 @@ struct OcpIpmWork {
   Scalar gmax = 1;                   // max(1, |C|, |D|) (rounding floor of stationarity)
   OcpIpmWork(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
              Index ng = (NG == Dynamic ? 0 : NG))
-      : wx(Vec<Scalar, NX>::Zero(nx)), hx(wx), rx(wx), rb(wx), dx(wx), dpi(wx), cx(wx),
+      : at(SqMat<Scalar, NX>::Zero(nx, nx)), bt(Mat<Scalar, NU, NX>::Zero(nu, nx)),
+        wx(Vec<Scalar, NX>::Zero(nx)), hx(wx), rx(wx), rb(wx), dx(wx), dpi(wx), cx(wx),
         wu(Vec<Scalar, NU>::Zero(nu)), hu(wu), ru(wu), du(wu), cu(wu),
         wg(Vec<Scalar, NG>::Zero(ng)), hg(wg), vg(wg),
         ml(Vec<Scalar, NC>::Zero(nx + nu + ng)), mu(ml), msl(ml), msu(ml), lb(ml), ub(ml), v(ml),
@@ -245,8 +251,7 @@ class OcpQpIpm {
                     Index ng = (NG == Dynamic ? 0 : NG))
       : settings_(settings),
         backend_(horizon, nx, nu, ng),
-        it_(make_array<Iterate>(horizon, Iterate(nx, nu, ng))),
-        sol_(it_),
+        iterates_{make_array<Iterate>(horizon, Iterate(nx, nu, ng)), make_array<Iterate>(horizon, Iterate(nx, nu, ng))},
         work_(make_array<Work>(horizon, Work(nx, nu, ng))),
         n_(horizon), nx_(nx), nu_(nu), ng_(ng) {
     assert((N == Dynamic || horizon == N) && "OcpQpIpm: horizon mismatch");
@@ -285,39 +290,39 @@ class OcpQpIpm {
   bool has_solution() const noexcept { return has_solution_; }
 
   /// \brief State x_k of the last successful solve (k = 0..N, size nx).
-  const StateVec& x(Index k) const { return sol_[idx(k)].x; }
+  const StateVec& x(Index k) const { return solution(k).x; }
   /// \brief Input u_k of the last successful solve (k = 0..N-1, size nu).
   const InputVec& u(Index k) const {
     assert(k < n_);
-    return sol_[idx(k)].u;
+    return solution(k).u;
   }
   /// \brief Dynamics multiplier pi_k of x_{k+1} = A x_k + B u_k + b_k (k = 0..N-1, size nx),
   /// sign convention of the Lagrangian `f + sum pi_k'(A x_k + B u_k + b_k - x_{k+1})`.
   const StateVec& pi(Index k) const {
     assert(k < n_);
-    return sol_[idx(k)].pi;
+    return solution(k).pi;
   }
   /// \brief Multipliers of the lower sides of stage k's rows `[x; u; g]` (size nc, >= 0;
   /// 0 for absent sides).
-  const RowVec& lam_lower(Index k) const { return sol_[idx(k)].lam_l; }
+  const RowVec& lam_lower(Index k) const { return solution(k).lam_l; }
   /// \brief Multipliers of the upper sides of stage k's rows (size nc, >= 0).
-  const RowVec& lam_upper(Index k) const { return sol_[idx(k)].lam_u; }
+  const RowVec& lam_upper(Index k) const { return solution(k).lam_u; }
   /// \brief Soft slacks s_l of stage k (size nc; 0 on hard sides).
-  const RowVec& slack_lower(Index k) const { return sol_[idx(k)].s_l; }
+  const RowVec& slack_lower(Index k) const { return solution(k).s_l; }
   /// \brief Soft slacks s_u of stage k (size nc; 0 on hard sides).
-  const RowVec& slack_upper(Index k) const { return sol_[idx(k)].s_u; }
+  const RowVec& slack_upper(Index k) const { return solution(k).s_u; }
   /// \brief Constraint slacks t_l = v - lb + s_l of stage k (size nc; 1, a placeholder, on
   /// absent sides).
-  const RowVec& margin_lower(Index k) const { return sol_[idx(k)].t_l; }
+  const RowVec& margin_lower(Index k) const { return solution(k).t_l; }
   /// \brief Constraint slacks t_u = ub - v + s_u of stage k (size nc).
-  const RowVec& margin_upper(Index k) const { return sol_[idx(k)].t_u; }
+  const RowVec& margin_upper(Index k) const { return solution(k).t_u; }
 
   /// \brief Shift the stored solution one stage forward (x_k <- x_{k+1}, ..., last stage
   /// repeated), as the warm start of a receding-horizon re-solve.
   void shift() {
     for (Index k = 0; k < n_; ++k) {
-      Iterate& a = sol_[idx(k)];
-      const Iterate& b = sol_[idx(k + 1)];
+      Iterate& a = solution(k);
+      const Iterate& b = solution(k + 1);
       a.x = b.x;
       a.lam_l.head(nx_) = b.lam_l.head(nx_);
       a.lam_u.head(nx_) = b.lam_u.head(nx_);
@@ -374,7 +379,7 @@ class OcpQpIpm {
       }
       if (converged()) {
         info_.objective = objective(qp);
-        sol_ = it_;
+        cur_ ^= 1;  // the iterate becomes the solution; the old solution, the next scratch
         has_solution_ = true;
         info_.status = Status::Success;
         return info_;
@@ -446,6 +451,10 @@ class OcpQpIpm {
     }
   }
   static size_t idx(Index k) { return size_t(k); }
+  Iterate& iterate(Index k) { return iterates_[cur_][idx(k)]; }
+  const Iterate& iterate(Index k) const { return iterates_[cur_][idx(k)]; }
+  Iterate& solution(Index k) { return iterates_[cur_ ^ 1][idx(k)]; }
+  const Iterate& solution(Index k) const { return iterates_[cur_ ^ 1][idx(k)]; }
 
   /// Masks, sanitised bounds, problem scales and the inequality count m.
   void setup(const Qp& qp) {
@@ -496,6 +505,8 @@ class OcpQpIpm {
       if (!term) {
         stat = std::max(stat, Scalar(s.r.template lpNorm<Eigen::Infinity>()));
         eq = std::max(eq, Scalar(s.b.template lpNorm<Eigen::Infinity>()));
+        w.at = s.A.transpose();
+        w.bt = s.B.transpose();
       }
     }
     scale_stat_ = stat;
@@ -508,9 +519,9 @@ class OcpQpIpm {
     const OcpQpWarmStart ws = has_solution_ ? settings_.warm_start : OcpQpWarmStart::Cold;
     const Scalar floor = settings_.warm_start_floor;
     for (Index k = 0; k <= n_; ++k) {
-      Iterate& z = it_[idx(k)];
+      Iterate& z = iterate(k);
       Work& w = work_[idx(k)];
-      const Iterate& p = sol_[idx(k)];
+      const Iterate& p = solution(k);
       if (ws == OcpQpWarmStart::Cold) {
         z.x.setZero();
         z.u.setZero();
@@ -533,17 +544,17 @@ class OcpQpIpm {
         z.lam_u = w.mu.cwiseProduct(p.lam_u.cwiseMax(floor));
         continue;
       }
+      // Cold: s = s0 and ls = mu0 / s0 on soft sides, t = max(margin, s0) and lam = mu0 / t
+      // on finite sides, 0 (t: 1) elsewhere; whole-vector operations (the masks are 0/1).
       const Scalar s0 = settings_.initial_slack, mu0 = settings_.mu0;
-      for (Index i = 0; i < w.v.size(); ++i) {
-        z.s_l(i) = w.msl(i) * s0;
-        z.s_u(i) = w.msu(i) * s0;
-        z.ls_l(i) = w.msl(i) * mu0 / s0;
-        z.ls_u(i) = w.msu(i) * mu0 / s0;
-        z.t_l(i) = w.ml(i) > 0 ? std::max(w.v(i) - w.lb(i) + z.s_l(i), s0) : Scalar(1);
-        z.t_u(i) = w.mu(i) > 0 ? std::max(w.ub(i) - w.v(i) + z.s_u(i), s0) : Scalar(1);
-        z.lam_l(i) = w.ml(i) * mu0 / z.t_l(i);
-        z.lam_u(i) = w.mu(i) * mu0 / z.t_u(i);
-      }
+      z.s_l = s0 * w.msl;
+      z.s_u = s0 * w.msu;
+      z.ls_l = (mu0 / s0) * w.msl;
+      z.ls_u = (mu0 / s0) * w.msu;
+      z.t_l = (w.ml.array() > 0).select((w.v - w.lb + z.s_l).cwiseMax(s0), Scalar(1));
+      z.t_u = (w.mu.array() > 0).select((w.ub - w.v + z.s_u).cwiseMax(s0), Scalar(1));
+      z.lam_l = (mu0 * w.ml).cwiseQuotient(z.t_l);
+      z.lam_u = (mu0 * w.mu).cwiseQuotient(z.t_u);
     }
   }
 
@@ -605,7 +616,7 @@ class OcpQpIpm {
     Scalar& comp = acc.comp;
     Scalar& terms = acc.terms;
     const auto& s = qp[k];
-    const Iterate& z = it_[idx(k)];
+    const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
     const bool term = (k == n_);
     row_values(qp, k, z, w.v);
@@ -663,22 +674,22 @@ class OcpQpIpm {
       w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);  // scratch
       w.cx.noalias() += s.C.transpose() * w.vg;
     }
-    if (k > 0) w.cx -= it_[idx(k - 1)].pi;
-    mul(w.hx, s.Q, z.x);
+    if (k > 0) w.cx -= iterate(k - 1).pi;
+    kernels::matvec<false>(w.hx, s.Q, z.x);
     if (!term) {
-      mul_add(w.cx, s.A.transpose(), z.pi);
+      kernels::matvec<true>(w.cx, w.at, z.pi);
       mul_add(w.hx, s.S.transpose(), z.u);
       w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
       if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
-      mul_add(w.cu, s.B.transpose(), z.pi);
+      kernels::matvec<true>(w.cu, w.bt, z.pi);
       mul(w.hu, s.R, z.u);
       mul_add(w.hu, s.S, z.x);
       w.ru = w.cu + w.hu + s.r;
       // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
       terms = std::max({terms, inf_norm(w.cu), inf_norm(w.hu)});
-      w.rb = s.b - it_[idx(k + 1)].x;
-      mul_add(w.rb, s.A, z.x);
-      mul_add(w.rb, s.B, z.u);
+      w.rb = s.b - iterate(k + 1).x;
+      kernels::matvec<true>(w.rb, s.A, z.x);
+      kernels::matvec<true>(w.rb, s.B, z.u);
       rs = std::max(rs, inf_norm(w.ru));
       re = std::max(re, inf_norm(w.rb));
     } else {
@@ -691,7 +702,7 @@ class OcpQpIpm {
       terms = std::max({terms, inf_norm(w.cx), inf_norm(w.hx)});
       // pi_{k-1} is a term of rx by itself: E'pi = A'pi_k - pi_{k-1} cancels to a small
       // difference near a smooth optimum, while its rounding is eps |pi_{k-1}|.
-      if (k > 0) terms = std::max(terms, inf_norm(it_[idx(k - 1)].pi));
+      if (k > 0) terms = std::max(terms, inf_norm(iterate(k - 1).pi));
     }
   }
 
@@ -707,7 +718,7 @@ class OcpQpIpm {
     Scalar cert = 0, h = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
-      const Iterate& z = it_[idx(k)];
+      const Iterate& z = iterate(k);
       const Work& w = work_[idx(k)];
       for (Index j = 0; j < w.nrows; ++j) {
         const Index i = w.rows(j);
@@ -754,7 +765,7 @@ class OcpQpIpm {
   /// g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws; hx, hu of stage k.
   void newton_rhs(const Qp& qp, Index k, bool corrector, Scalar smu) {
     const auto& s = qp[k];
-    const Iterate& z = it_[idx(k)];
+    const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
     // geff_l - geff_u added entry by entry to hx = rx, hu = ru and the general-row
     // scratch hg (row_entry), then hg mapped through C', D'.
@@ -810,7 +821,7 @@ class OcpQpIpm {
   /// with `affine`, the sums c1 += t dlam + lam dt, c2 += dt dlam of the affine mu.
   void recover(const Qp& qp, Index k, bool affine, Scalar& a) {
     const auto& s = qp[k];
-    const Iterate& z = it_[idx(k)];
+    const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
     // Row step dv = [dx; du; C dx + D du] (general part in the scratch vg).
     if constexpr (NG != 0) {
@@ -870,7 +881,7 @@ class OcpQpIpm {
 
   /// z <- z + a dz on stage k.
   void update_stage(Index k, Scalar a) {
-    Iterate& z = it_[idx(k)];
+    Iterate& z = iterate(k);
     const Work& w = work_[idx(k)];
     z.x += a * w.dx;
     if (k < n_) {
@@ -902,7 +913,7 @@ class OcpQpIpm {
     Scalar f = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
-      const Iterate& z = it_[idx(k)];
+      const Iterate& z = iterate(k);
       Work& w = work_[idx(k)];
       mul(w.hx, s.Q, z.x);  // scratch (no temporaries: Dynamic sizes must not allocate)
       f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
@@ -940,8 +951,11 @@ class OcpQpIpm {
 
   Settings settings_;
   Backend backend_;
-  StageArray<Iterate, N> it_;   // current iterate
-  StageArray<Iterate, N> sol_;  // last successful solution
+  // Two iterate arrays: iterates_[cur_] is the current iterate, the other one the last
+  // successful solution. A success swaps their roles (cur_ ^= 1) instead of copying
+  // (N + 1) * (3 + 8 nc) values.
+  StageArray<Iterate, N> iterates_[2];
+  int cur_ = 0;
   StageArray<Work, N> work_;
   Info info_;
   Index n_, nx_, nu_, ng_;

@@ -15,9 +15,9 @@
 /// ```
 ///   factorize:  P_N = Qt_N
 ///     k = N-1..0:  PA = P_{k+1} A,  PB = P_{k+1} B                  (pa, pb)
-///                  Re = Rt + B'PB = L L'                             (re, llt: Cholesky, else NotPositiveDefinite)
-///                  Ge = St + B'PA,  K_k = -Re^{-1} Ge                (ge, K)
-///                  P_k = Qt + A'PA + K_k'Ge,  symmetrised            (skipped at k = 0 when x0 fixed)
+///                  Re = Rt + B'PB = L L'                             (re: L in place, else NotPositiveDefinite)
+///                  Ge = St + B'PA,  K_k' = -Ge' Re^{-1}              (ge, kt; K = kt')
+///                  P_k = Qt + A'PA + K_k'Ge, lower triangle, mirrored (skipped at k = 0 when x0 fixed)
 ///     free x0:     P_0 = L0 L0'                                      (llt0)
 ///   solve:      p_N = hx_N
 ///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
@@ -28,13 +28,21 @@
 /// ```
 /// Flops of one factorisation (leading terms, general rows excluded): per stage
 /// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (Cholesky) +
-/// 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`; one solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage.
+/// 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`, of which the two symmetric products
+/// A'PA and K'Ge compute only their lower triangle by panels of four columns (a fraction
+/// `(nx + 4)/(2 nx)` of the entries for nx a multiple of 4: 2/3 at nx = 12; all of them at
+/// nx <= 4, nx > 16 or Dynamic sizes); one
+/// solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage. The products run on the register-blocked
+/// kernels of core/small_kernels.hpp at fixed sizes up to 16.
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cassert>
+#include <cmath>
+#include <limits>
 
 #include "rtoc/core/linalg.hpp"
+#include "rtoc/core/small_kernels.hpp"
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
 #include "rtoc/qp/ocp_qp.hpp"
@@ -54,28 +62,23 @@ class RiccatiBackend {
   using StateMat = SqMat<Scalar, NX>;                      ///< nx x nx
 
   /// Per-stage factor data (names of the file comment's math-to-code map).
-  /// `at`, `bt`, `kt` are A', B', K' stored column-major: the recursion multiplies by
-  /// them from the left, and a transposed view there makes a small fixed-size product a
-  /// dot product per coefficient (4 x 4: 2.5x slower than with the explicit transpose).
+  /// `kt` is K' stored column-major, like A' and B' (`Work::at`, `bt`, set once per solve by
+  /// the IPM): the recursion multiplies by them from the left, and a transposed view there
+  /// makes a small fixed-size product a dot product per coefficient (4 x 4: 2.5x slower
+  /// than with the explicit transpose).
   struct StageFactor {
-    StateMat P, pa, at;
+    StateMat P, pa;
     Mat<Scalar, NX, NU> pb, kt;
-    SqMat<Scalar, NU> re;
-    GainMat ge, K, bt;
+    SqMat<Scalar, NU> re;  // Re, then its Cholesky factor L in the lower triangle
+    GainMat ge, K;
     Vec<Scalar, NU> kff, g;
     Vec<Scalar, NX> p, w;
-    Eigen::LLT<SqMat<Scalar, NU>, Eigen::Lower> llt;
     explicit StageFactor(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU))
-        : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), at(StateMat::Zero(nx, nx)),
-          pb(Mat<Scalar, NX, NU>::Zero(nx, nu)), kt(Mat<Scalar, NX, NU>::Zero(nx, nu)),
-          re(SqMat<Scalar, NU>::Zero(nu, nu)), ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
-          bt(GainMat::Zero(nu, nx)),
+        : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), pb(Mat<Scalar, NX, NU>::Zero(nx, nu)),
+          kt(Mat<Scalar, NX, NU>::Zero(nx, nu)), re(SqMat<Scalar, NU>::Zero(nu, nu)),
+          ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
           kff(Vec<Scalar, NU>::Zero(nu)), g(Vec<Scalar, NU>::Zero(nu)), p(Vec<Scalar, NX>::Zero(nx)),
-          w(Vec<Scalar, NX>::Zero(nx)), llt(nu) {
-      // A valid factorisation from the start: Eigen's LLT(n) leaves its info flag
-      // uninitialised, and copying the stage (StageArray construction) would read it.
-      llt.compute(SqMat<Scalar, NU>::Identity(nu, nu));
-    }
+          w(Vec<Scalar, NX>::Zero(nx)) {}
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
 
@@ -104,16 +107,14 @@ class RiccatiBackend {
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StateMat& P1 = f_[size_t(k + 1)].P;
-      f.at = s.A.transpose();
-      f.bt = s.B.transpose();
-      mul(f.pa, P1, s.A);
-      mul(f.pb, P1, s.B);
+      kernels::product<false>(f.pa, P1, s.A);
+      kernels::product<false>(f.pb, P1, s.B);
       f.re = s.R;
       f.re.diagonal() += w.wu;
       f.re.diagonal().array() += reg;
-      mul_add(f.re, f.bt, f.pb);
+      kernels::product<true>(f.re, w.bt, f.pb);
       f.ge = s.S;
-      mul_add(f.ge, f.bt, f.pa);
+      kernels::product<true>(f.ge, w.bt, f.pa);
       if constexpr (NG != 0) {
         if (qp.ng() > 0) {
           gd_ = w.wg.asDiagonal() * s.D;
@@ -121,19 +122,20 @@ class RiccatiBackend {
           mul_add(f.ge, gd_.transpose(), s.C);
         }
       }
-      f.llt.compute(f.re);
-      if (f.llt.info() != Eigen::Success || !pivots_ok(f.llt.matrixLLT(), f.re))
-        return Status::NotPositiveDefinite;
-      f.K = -f.ge;
-      llt_solve_in_place(f.llt.matrixLLT(), f.K);
-      f.kt = f.K.transpose();
+      if (!cholesky_in_place(f.re)) return Status::NotPositiveDefinite;
+      // K' = -Ge' Re^-1 by column operations on the nx-long columns of K' (the row
+      // operations of K = -Re^-1 Ge would run along its short columns).
+      f.kt = -f.ge.transpose();
+      solve_right_in_place(f.re, f.kt);
+      f.K = f.kt.transpose();
       if (k == 0 && x0_fixed) break;
       f.P = s.Q;
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
-      mul_add(f.P, f.at, f.pa);
-      mul_add(f.P, f.kt, f.ge);  // K'Ge = Ge'K = -Ge' Re^-1 Ge (symmetric)
-      symmetrize(f.P);
+      // A'PA and K'Ge = Ge'K = -Ge' Re^-1 Ge are symmetric: lower triangle only, mirrored.
+      kernels::product_lower(f.P, w.at, f.pa);
+      kernels::product_lower(f.P, f.kt, f.ge);
+      kernels::mirror_lower(f.P);
     }
     if (!x0_fixed) {
       llt0_.compute(f_[0].P);
@@ -166,15 +168,15 @@ class RiccatiBackend {
       StageFactor& f = f_[size_t(k)];
       const StageFactor& f1 = f_[size_t(k + 1)];
       f.w = f1.p;
-      mul_add(f.w, f1.P, w.rb);
+      kernels::matvec<true>(f.w, f1.P, w.rb);
       f.g = w.hu;
-      mul_add(f.g, f.bt, f.w);
+      kernels::matvec<true>(f.g, w.bt, f.w);
       f.kff = -f.g;
-      llt_solve_in_place(f.llt.matrixLLT(), f.kff);
+      llt_solve_in_place(f.re, f.kff);
       if (k == 0 && x0_fixed) break;
       f.p = w.hx;
-      mul_add(f.p, f.at, f.w);
-      mul_add(f.p, f.kt, f.g);
+      kernels::matvec<true>(f.p, w.at, f.w);
+      kernels::matvec<true>(f.p, f.kt, f.g);
     }
     Work& w0 = work[0];
     if (x0_fixed) {
@@ -190,12 +192,12 @@ class RiccatiBackend {
       const StageFactor& f = f_[size_t(k)];
       const StageFactor& f1 = f_[size_t(k + 1)];
       w.du = f.kff;
-      mul_add(w.du, f.K, w.dx);
+      kernels::matvec<true>(w.du, f.K, w.dx);
       w1.dx = w.rb;
-      mul_add(w1.dx, s.A, w.dx);
-      mul_add(w1.dx, s.B, w.du);
+      kernels::matvec<true>(w1.dx, s.A, w.dx);
+      kernels::matvec<true>(w1.dx, s.B, w.du);
       w.dpi = f1.p;
-      mul_add(w.dpi, f1.P, w1.dx);
+      kernels::matvec<true>(w.dpi, f1.P, w1.dx);
       after(k);
     }
     after(n_);
@@ -239,6 +241,45 @@ class RiccatiBackend {
   // so L_ii^2 <= 8 eps A_ii means the pivot was lost to cancellation (numerically singular).
   // A test relative to max_i A_ii would reject the well-posed, badly row-scaled matrices
   // that barrier terms W = lam/t ~ 1e12 produce near convergence.
+  //
+  // cholesky_in_place: A = L L' over A's lower triangle (upper triangle left as it was),
+  // left-looking, with that pivot test; plain loops that the compiler unrolls at fixed
+  // sizes (Eigen's LLT runs its generic blocked code even for a 1 x 1 or 4 x 4 matrix).
+  template <typename M>
+  static bool cholesky_in_place(M& a) {
+    const Index n = a.rows();
+    for (Index j = 0; j < n; ++j) {
+      const Scalar ajj = a(j, j);
+      Scalar d = ajj;
+      for (Index p = 0; p < j; ++p) d -= a(j, p) * a(j, p);
+      if (!(d > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(ajj)) || !std::isfinite(d))
+        return false;
+      const Scalar ljj = std::sqrt(d);
+      a(j, j) = ljj;
+      const Scalar r = Scalar(1) / ljj;
+      for (Index i = j + 1; i < n; ++i) {
+        Scalar v = a(i, j);
+        for (Index p = 0; p < j; ++p) v -= a(i, p) * a(j, p);
+        a(i, j) = v * r;
+      }
+    }
+    return true;
+  }
+  // X <- X (L L')^-1 for the lower factor L: Y L' = X forward over the columns
+  // (column j of Y L' is sum_{i <= j} L_ji Y_i), then X L = Y backward (column j of X L
+  // is sum_{i >= j} L_ij X_i); every operation is on a whole column of X.
+  template <typename LM, typename XM>
+  static void solve_right_in_place(const LM& l, XM& x) {
+    const Index n = l.rows();
+    for (Index j = 0; j < n; ++j) {
+      for (Index i = 0; i < j; ++i) x.col(j) -= l(j, i) * x.col(i);
+      x.col(j) *= Scalar(1) / l(j, j);
+    }
+    for (Index j = n - 1; j >= 0; --j) {
+      for (Index i = j + 1; i < n; ++i) x.col(j) -= l(i, j) * x.col(i);
+      x.col(j) *= Scalar(1) / l(j, j);
+    }
+  }
   template <typename L, typename A>
   static bool pivots_ok(const L& l, const A& a) {
     for (Index i = 0; i < a.rows(); ++i) {
