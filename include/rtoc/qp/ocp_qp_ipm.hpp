@@ -226,7 +226,7 @@ void staged_solve(B& backend, const Qp& qp, W& work, bool x0_fixed, Before&& bef
 /// A Backend provides `Backend(horizon, nx, nu, ng)`, `Status factorize(qp, work, x0_fixed,
 /// reg)` (reads `wx, wu, wg`) and `void solve(qp, work, x0_fixed)` (reads `hx, hu, rb`,
 /// writes `dx, du, dpi`) for the regularised Newton system
-/// `[H + G'WG, E'; E, 0] [dz; dpi] = -[h; rb]`.
+/// `[H + G'WG, E'; E, 0] [dz; dpi] = -[h; rb]`; `work` also holds A', B' (`at, bt`) for both.
 ///
 /// \tparam Scalar float or double; \tparam NX, NU, NG, N sizes as in `OcpQp` (fixed or Dynamic)
 /// \tparam Backend the Newton-system solver

@@ -89,7 +89,7 @@ class RiccatiBackend {
     gd_.setZero();
   }
 
-  /// \brief Backward matrix recursion (reads wx, wu, wg of `work`).
+  /// \brief Backward matrix recursion (reads at, bt, wx, wu, wg of `work`).
   /// \return Success, or NotPositiveDefinite when some Re_k (or P_0 with x0 free) is not
   ///         numerically positive definite, or NumericalFailure for a non-finite factor
   Status factorize(const Qp& qp, const StageArray<Work, N>& work, bool x0_fixed, Scalar reg) {
@@ -147,7 +147,7 @@ class RiccatiBackend {
     return Status::Success;
   }
 
-  /// \brief Backward vector recursion and forward substitution (reads hx, hu, rb; writes
+  /// \brief Backward vector recursion and forward substitution (reads at, bt, hx, hu, rb; writes
   /// dx, du, dpi of `work`). Requires a successful factorize().
   void solve(const Qp& qp, StageArray<Work, N>& work, bool x0_fixed) {
     solve(qp, work, x0_fixed, [](Index) {}, [](Index) {});
