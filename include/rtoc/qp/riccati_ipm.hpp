@@ -18,7 +18,7 @@
 ///                  Re = Rt + B'PB = L L'                             (re: L in place, else NotPositiveDefinite)
 ///                  Ge = St + B'PA,  K_k' = -Ge' Re^{-1}              (ge, kt; K = kt')
 ///                  P_k = Qt + A'PA + K_k'Ge, lower triangle, mirrored (skipped at k = 0 when x0 fixed)
-///     free x0:     P_0 = L0 L0'                                      (llt0)
+///     free x0:     P_0 = L0 L0'                                      (l0)
 ///   solve:      p_N = hx_N
 ///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
 ///                  k_k = -Re^{-1} g,  p_k = hx_k + A'w + K_k'g
@@ -35,7 +35,6 @@
 /// solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage. The products run on the register-blocked
 /// kernels of core/small_kernels.hpp at fixed sizes up to 16.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cassert>
 #include <cmath>
@@ -84,7 +83,7 @@ class RiccatiBackend {
 
   /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates once.
   RiccatiBackend(Index horizon, Index nx, Index nu, Index ng)
-      : f_(make(horizon, StageFactor(nx, nu))), llt0_(nx), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
+      : f_(make(horizon, StageFactor(nx, nu))), l0_(StateMat::Zero(nx, nx)), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
     gc_.setZero();
     gd_.setZero();
   }
@@ -138,9 +137,8 @@ class RiccatiBackend {
       kernels::mirror_lower(f.P);
     }
     if (!x0_fixed) {
-      llt0_.compute(f_[0].P);
-      if (llt0_.info() != Eigen::Success || !pivots_ok(llt0_.matrixLLT(), f_[0].P))
-        return Status::NotPositiveDefinite;
+      l0_ = f_[0].P;
+      if (!cholesky_in_place(l0_)) return Status::NotPositiveDefinite;
     }
     if (!all_finite(f_[0].K)) return Status::NumericalFailure;
     valid_ = true;
@@ -183,7 +181,7 @@ class RiccatiBackend {
       w0.dx.setZero();
     } else {
       w0.dx = -f_[0].p;
-      llt0_.solveInPlace(w0.dx);
+      llt_solve_in_place(l0_, w0.dx);
     }
     for (Index k = 0; k < n_; ++k) {
       const auto& s = qp[k];
@@ -245,6 +243,7 @@ class RiccatiBackend {
   // cholesky_in_place: A = L L' over A's lower triangle (upper triangle left as it was),
   // left-looking, with that pivot test; plain loops that the compiler unrolls at fixed
   // sizes (Eigen's LLT runs its generic blocked code even for a 1 x 1 or 4 x 4 matrix).
+  // Used for Re_k and for P_0 (x0 free).
   template <typename M>
   static bool cholesky_in_place(M& a) {
     const Index n = a.rows();
@@ -280,15 +279,6 @@ class RiccatiBackend {
       x.col(j) *= Scalar(1) / l(j, j);
     }
   }
-  template <typename L, typename A>
-  static bool pivots_ok(const L& l, const A& a) {
-    for (Index i = 0; i < a.rows(); ++i) {
-      const Scalar lii = l(i, i);
-      const Scalar floor = Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(a(i, i));
-      if (!(lii * lii > floor) || !std::isfinite(lii)) return false;
-    }
-    return true;
-  }
   static StageArray<StageFactor, N> make(Index horizon, const StageFactor& proto) {
     if constexpr (N == Dynamic) {
       return StageArray<StageFactor, N>(size_t(horizon + 1), proto);
@@ -301,7 +291,7 @@ class RiccatiBackend {
   }
 
   StageArray<StageFactor, N> f_;
-  Eigen::LLT<StateMat, Eigen::Lower> llt0_;
+  StateMat l0_;  // Cholesky factor of P_0 (x0 free), lower triangle
   Mat<Scalar, NG, NX> gc_;
   Mat<Scalar, NG, NU> gd_;
   Index n_;
