@@ -54,6 +54,21 @@ TEST(Checks, FiniteAndNan) {
   EXPECT_TRUE(rtoc::no_nan(m));
   m(0, 1) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(rtoc::no_nan(m));
+  // The reduction form (sum of x * 0): every non-finite kind in every position of a
+  // vectorised and a remainder lane, the largest finite values, an empty matrix.
+  const double bad[] = {std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+                        std::numeric_limits<double>::quiet_NaN()};
+  for (const double b : bad) {
+    for (int i = 0; i < 7; ++i) {
+      Eigen::Matrix<double, 7, 1> v = Eigen::Matrix<double, 7, 1>::Constant(std::numeric_limits<double>::max());
+      v(i) = b;
+      EXPECT_FALSE(rtoc::all_finite(v)) << b << " at " << i;
+      v(i) = -std::numeric_limits<double>::max();
+      EXPECT_TRUE(rtoc::all_finite(v));
+    }
+  }
+  EXPECT_TRUE(rtoc::all_finite(Eigen::MatrixXd(0, 3)));
+  EXPECT_TRUE(rtoc::all_finite(Eigen::Matrix<float, 2, 2>::Constant(std::numeric_limits<float>::max())));
 }
 
 TEST(Checks, SymmetryIsRelative) {
@@ -68,6 +83,16 @@ TEST(Checks, SymmetryIsRelative) {
   big(1, 0) = 1.0 + 1e-3;
   EXPECT_TRUE(rtoc::is_symmetric(big));
   EXPECT_FALSE(rtoc::is_symmetric(Eigen::Matrix<double, 2, 3>::Zero()));
+  // A NaN is never symmetric, on or off the diagonal (the vector maxima may drop it).
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Matrix3d n = Eigen::Matrix3d::Identity();
+    n(i, i) = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_FALSE(rtoc::is_symmetric(n));
+    n = Eigen::Matrix3d::Identity();
+    n(i, (i + 1) % 3) = n((i + 1) % 3, i) = std::numeric_limits<double>::quiet_NaN();
+    EXPECT_FALSE(rtoc::is_symmetric(n));
+  }
+  EXPECT_TRUE(rtoc::is_symmetric(Eigen::MatrixXd(0, 0)));
 }
 
 TEST(Checks, BoundsOrdered) {

@@ -17,11 +17,12 @@ namespace rtoc {
 /// \brief True when every entry of `m` is finite (no NaN, no +-Inf).
 template <typename Derived>
 bool all_finite(const Eigen::DenseBase<Derived>& m) noexcept {
-  // Explicit loop: Eigen's allFinite() is folded away under -ffinite-math-only.
-  for (Index j = 0; j < m.cols(); ++j)
-    for (Index i = 0; i < m.rows(); ++i)
-      if (!std::isfinite(m.coeff(i, j))) return false;
-  return true;
+  // x * 0 is 0 for finite x and NaN for +-Inf and NaN, and a sum with a NaN term is NaN:
+  // one vectorised reduction without a branch per entry (a loop of isfinite tests with an
+  // early exit took a tenth of an unconstrained 50-stage QP solve validating its data).
+  // (Eigen's allFinite() is x - x == 0, which -ffinite-math-only folds to true.)
+  using S = typename Derived::Scalar;
+  return (m.derived().array() * S(0)).sum() == S(0);
 }
 
 /// \brief True when no entry of `m` is NaN (infinities allowed, e.g. for bounds).
@@ -33,7 +34,7 @@ bool no_nan(const Eigen::DenseBase<Derived>& m) noexcept {
   return true;
 }
 
-/// \brief True when `m` is square and `|m_ij - m_ji| <= rel_tol * max(1, max|m|)`.
+/// \brief True when `m` is square, finite and `|m_ij - m_ji| <= rel_tol * max(1, max|m|)`.
 /// \param[in] m        matrix to test (any size)
 /// \param[in] rel_tol  relative tolerance; the default, 1e3 machine epsilons, accepts
 ///                     matrices symmetrised in floating point by `A'PA`-type products
@@ -44,14 +45,23 @@ bool is_symmetric(const Eigen::MatrixBase<Derived>& m,
                       std::numeric_limits<typename Derived::Scalar>::epsilon()) noexcept {
   using S = typename Derived::Scalar;
   if (m.rows() != m.cols()) return false;
-  S scale(1);
-  for (Index j = 0; j < m.cols(); ++j)
-    for (Index i = 0; i < m.rows(); ++i) scale = std::max(scale, S(std::abs(m.coeff(i, j))));
-  const S tol = rel_tol * scale;
-  for (Index j = 0; j < m.cols(); ++j)
-    for (Index i = j + 1; i < m.rows(); ++i)
-      if (!(std::abs(m.coeff(i, j) - m.coeff(j, i)) <= tol)) return false;
-  return true;
+  if (m.size() == 0) return true;
+  // Whole-matrix reductions without a branch per entry. The maxima may drop a NaN (the
+  // vector max instructions do), so a non-finite matrix is rejected by all_finite().
+  const S scale = std::max(S(1), S(m.cwiseAbs().maxCoeff()));
+  S asym(0);
+  constexpr int R = Derived::RowsAtCompileTime, C = Derived::ColsAtCompileTime;
+  if constexpr (R != Eigen::Dynamic && R == C && R * C <= 1024) {
+    // Fixed size: the transpose copied to the stack first, so that the difference and its
+    // maximum run on contiguous vectors (m - m' read directly is a strided, serial chain).
+    const Eigen::Matrix<S, C, R> t = m.transpose();
+    asym = (m - t).cwiseAbs().maxCoeff();
+  } else {
+    // Run-time size (no temporary: validation must not allocate): the lower triangle.
+    for (Index j = 0; j < m.cols(); ++j)
+      for (Index i = j + 1; i < m.rows(); ++i) asym = std::max(asym, S(std::abs(m.coeff(i, j) - m.coeff(j, i))));
+  }
+  return asym <= rel_tol * scale && all_finite(m);
 }
 
 /// \brief True when `lb_i <= ub_i` for every entry and neither holds a NaN.

@@ -186,18 +186,15 @@ struct OcpQp {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
  private:
+  // Counts of passing entries (reductions without a branch per entry, see all_finite).
   template <typename V>
   static bool bounds_ok(const V& lb, const V& ub, Scalar inf) {
-    if (!bounds_ordered(lb, ub)) return false;
-    for (Index i = 0; i < lb.size(); ++i)
-      if (lb(i) == inf || ub(i) == -inf) return false;
-    return true;
+    // lb <= ub is false for a NaN on either side.
+    return ((lb.array() <= ub.array()) && (lb.array() != inf) && (ub.array() != -inf)).count() == lb.size();
   }
   template <typename V>
   static bool penalty_ok(const V& z) {
-    for (Index i = 0; i < z.size(); ++i)
-      if (!(z(i) >= Scalar(0)) || !std::isfinite(z(i))) return false;
-    return true;
+    return all_finite(z) && (z.array() >= Scalar(0)).count() == z.size();
   }
   static StageArray<Stage, N> make_stages(Index horizon, Index nx, Index nu, Index ng) {
     if constexpr (N == Dynamic) {

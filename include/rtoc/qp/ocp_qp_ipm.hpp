@@ -253,6 +253,7 @@ class OcpQpIpm {
         backend_(horizon, nx, nu, ng),
         iterates_{make_array<Iterate>(horizon, Iterate(nx, nu, ng)), make_array<Iterate>(horizon, Iterate(nx, nu, ng))},
         work_(make_array<Work>(horizon, Work(nx, nu, ng))),
+        rvec_(nx, nu),
         n_(horizon), nx_(nx), nu_(nu), ng_(ng) {
     assert((N == Dynamic || horizon == N) && "OcpQpIpm: horizon mismatch");
     assert((NX == Dynamic || nx == NX) && (NU == Dynamic || nu == NU) && (NG == Dynamic || ng == NG) &&
@@ -364,33 +365,44 @@ class OcpQpIpm {
       return info_;
     }
     setup(qp);
-    initialise(qp);
     // Without inequalities the Newton matrix is the same at every iterate: factorised at
     // most once per solve, and not at all by resolve() when the kept one matches.
     bool factored = reuse && m_ == 0 && plain_factor_ && plain_x0_fixed_ == qp.x0_fixed &&
                     plain_reg_ == settings_.reg_primal;
     int small_steps = 0;
-    Scalar mu = residuals(qp);
+    // Without inequalities one Newton step from any point is the solution (up to
+    // rounding), so the iteration starts at zero, whose residuals are the data (start_plain),
+    // and the first residual pass is the one after the step.
+    const bool plain = (m_ == 0);
+    Scalar mu = 0;
+    if (plain) {
+      start_plain(qp);
+    } else {
+      initialise(qp);
+      mu = residuals(qp);
+    }
     for (int iter = 0;; ++iter) {
-      if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
-          !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
-        info_.status = Status::NumericalFailure;
-        return info_;
-      }
-      if (converged()) {
-        info_.objective = objective(qp);
-        cur_ ^= 1;  // the iterate becomes the solution; the old solution, the next scratch
-        has_solution_ = true;
-        info_.status = Status::Success;
-        return info_;
-      }
-      if (m_ > 0 && infeasible(qp)) {
-        info_.status = Status::Infeasible;
-        return info_;
-      }
-      if (iter >= settings_.max_iterations) {
-        info_.status = Status::MaxIterations;
-        return info_;
+      if (!(plain && iter == 0)) {
+        if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
+            !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
+          info_.status = Status::NumericalFailure;
+          return info_;
+        }
+        if (converged()) {
+          info_.objective = objective(qp);
+          cur_ ^= 1;  // the iterate becomes the solution; the old solution, the next scratch
+          has_solution_ = true;
+          info_.status = Status::Success;
+          return info_;
+        }
+        if (m_ > 0 && infeasible(qp)) {
+          info_.status = Status::Infeasible;
+          return info_;
+        }
+        if (iter >= settings_.max_iterations) {
+          info_.status = Status::MaxIterations;
+          return info_;
+        }
       }
       // One factorisation per iteration (of the barrier Hessian residuals() left in
       // wx, wu, wg), shared by predictor and corrector.
@@ -558,6 +570,49 @@ class OcpQpIpm {
     }
   }
 
+  /// Start of a problem without inequalities: x = u = pi = 0 (x_0 = x0 when fixed), the
+  /// row multipliers and slacks at their placeholders, and the residuals of that point,
+  /// which are data: rx = Q x_0 + q at stage 0 (q elsewhere), ru = S x_0 + r (r), rb = A x_0
+  /// + b (b), no barrier terms. (The warm start has nothing to offer here.)
+  void start_plain(const Qp& qp) {
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      Iterate& z = iterate(k);
+      Work& w = work_[idx(k)];
+      z.x.setZero();
+      z.u.setZero();
+      z.pi.setZero();
+      z.lam_l.setZero();
+      z.lam_u.setZero();
+      z.s_l.setZero();
+      z.s_u.setZero();
+      z.ls_l.setZero();
+      z.ls_u.setZero();
+      z.t_l.setOnes();
+      z.t_u.setOnes();
+      w.wx.setZero();
+      w.wu.setZero();
+      w.wg.setZero();
+      w.rx = s.q;
+      if (k < n_) {
+        w.ru = s.r;
+        w.rb = s.b;
+      } else {
+        w.ru.setZero();
+      }
+    }
+    if (qp.x0_fixed) {
+      const auto& s = qp[0];
+      Work& w = work_[0];
+      iterate(0).x = qp.x0;
+      kernels::matvec<true>(w.rx, s.Q, qp.x0);
+      if (n_ > 0) {
+        kernels::matvec<true>(w.ru, s.S, qp.x0);
+        kernels::matvec<true>(w.rb, s.A, qp.x0);
+      }
+    }
+  }
+
   /// v = [x; u; C x + D u] of stage k (u part zero at stage N).
   void row_values(const Qp& qp, Index k, const Iterate& z, RowVec& v) const {
     const auto& s = qp[k];
@@ -572,15 +627,35 @@ class OcpQpIpm {
     }
   }
 
-  /// Running maxima and sums of one residual pass.
+  /// Running maxima and sums of one residual pass: scalars for the listed rows, and
+  /// elementwise maxima of |rx|, |rb|, |ru| and of the floor terms over the stages, reduced
+  /// once per pass (a reduction per stage vector, with the NaN test below, ran as a serial
+  /// scalar chain). The vector max instructions may drop a NaN, so the pass also sums
+  /// rx * 0, rb * 0, ru * 0: 0 when every residual is finite, NaN otherwise.
   struct ResidualSums {
     Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
+  };
+  struct ResidualVectors {
+    StateVec rx, rb, tx, fx;  // max |rx|, max |rb|, max of the rx terms, sum of (rx, rb) * 0
+    InputVec ru, tu, fu;      // max |ru|, max of the ru terms, sum of ru * 0
+    ResidualVectors(Index nx, Index nu)
+        : rx(StateVec::Zero(nx)), rb(rx), tx(rx), fx(rx), ru(InputVec::Zero(nu)), tu(ru), fu(ru) {}
+    void reset() {
+      rx.setZero();
+      rb.setZero();
+      tx.setZero();
+      fx.setZero();
+      ru.setZero();
+      tu.setZero();
+      fu.setZero();
+    }
   };
 
   /// All residuals, their norms in info_, the barrier Hessian handed to the backend
   /// (W, Ws, wx, wu, wg: they depend on the iterate only) and mu (returned).
   Scalar residuals(const Qp& qp) {
     ResidualSums r;
+    rvec_.reset();
     for (Index k = 0; k <= n_; ++k) stage_residuals(qp, k, r);
     return finish_residuals(r);
   }
@@ -589,6 +664,7 @@ class OcpQpIpm {
   /// pi_{k-1} of the new iterate, so stage k + 1 is updated before stage k is evaluated.
   Scalar update_and_residuals(const Qp& qp, Scalar a) {
     ResidualSums r;
+    rvec_.reset();
     update_stage(0, a);
     for (Index k = 0; k <= n_; ++k) {
       if (k < n_) update_stage(k + 1, a);
@@ -597,7 +673,15 @@ class OcpQpIpm {
     return finish_residuals(r);
   }
 
-  Scalar finish_residuals(const ResidualSums& r) {
+  Scalar finish_residuals(ResidualSums r) {
+    const ResidualVectors& v = rvec_;
+    const auto vmax = [](const auto& x) { return x.size() > 0 ? Scalar(x.maxCoeff()) : Scalar(0); };
+    const auto vsum = [](const auto& x) { return x.size() > 0 ? Scalar(x.sum()) : Scalar(0); };
+    const Scalar inf = std::numeric_limits<Scalar>::infinity();
+    const bool finite = vsum(v.fx) + vsum(v.fu) == Scalar(0);
+    r.rs = finite ? std::max({r.rs, vmax(v.rx), vmax(v.ru)}) : inf;
+    r.re = finite ? std::max(r.re, vmax(v.rb)) : inf;
+    r.terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
     info_.res_stationarity = r.rs;
     // A non-finite term leaves no floor (the residual test then decides alone).
     stat_floor_ = std::isfinite(r.terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * r.terms : Scalar(0);
@@ -611,7 +695,7 @@ class OcpQpIpm {
   /// Residuals of stage k (reads x_{k+1} and pi_{k-1}), accumulated into `acc`.
   void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
     Scalar& rs = acc.rs;
-    Scalar& re = acc.re;
+    ResidualVectors& rv = rvec_;
     Scalar& ri = acc.ri;
     Scalar& comp = acc.comp;
     Scalar& terms = acc.terms;
@@ -619,7 +703,7 @@ class OcpQpIpm {
     const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
     const bool term = (k == n_);
-    row_values(qp, k, z, w.v);
+    if (w.nrows > 0) row_values(qp, k, z, w.v);
     // Inequality residuals, complementarity and barrier Hessian of the listed rows only
     // (rows without a finite side hold placeholders that no pass reads).
     Scalar lam_max = 0;
@@ -666,8 +750,9 @@ class OcpQpIpm {
     // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
     // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
     acc_abs(terms, w.gmax * lam_max);
-    // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu are scratch
-    // here (Q x + S'u, R u + S x) and get the Newton right-hand side in newton_direction().
+    // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu get Q x + S'u
+    // and R u + S x (read by objective() on convergence), then the Newton right-hand side
+    // in newton_direction().
     // Net row multiplier lam_u - lam_l (0 on unlisted rows), read from the iterate.
     w.cx = z.lam_u.head(nx_) - z.lam_l.head(nx_);
     if constexpr (NG != 0) {
@@ -686,23 +771,26 @@ class OcpQpIpm {
       mul_add(w.hu, s.S, z.x);
       w.ru = w.cu + w.hu + s.r;
       // Terms of ru for the rounding floor (file comment): E'pi - G'lam and R u + S x.
-      terms = std::max({terms, inf_norm(w.cu), inf_norm(w.hu)});
+      rv.tu = rv.tu.cwiseMax(w.cu.cwiseAbs()).cwiseMax(w.hu.cwiseAbs());
       w.rb = s.b - iterate(k + 1).x;
       kernels::matvec<true>(w.rb, s.A, z.x);
       kernels::matvec<true>(w.rb, s.B, z.u);
-      rs = std::max(rs, inf_norm(w.ru));
-      re = std::max(re, inf_norm(w.rb));
+      rv.ru = rv.ru.cwiseMax(w.ru.cwiseAbs());
+      rv.rb = rv.rb.cwiseMax(w.rb.cwiseAbs());
+      rv.fu += Scalar(0) * w.ru;
+      rv.fx += Scalar(0) * w.rb;
     } else {
       w.cu.setZero();
       w.ru.setZero();
     }
     w.rx = w.cx + w.hx + s.q;
     if (k > 0 || !qp.x0_fixed) {
-      rs = std::max(rs, inf_norm(w.rx));
-      terms = std::max({terms, inf_norm(w.cx), inf_norm(w.hx)});
+      rv.rx = rv.rx.cwiseMax(w.rx.cwiseAbs());
+      rv.tx = rv.tx.cwiseMax(w.cx.cwiseAbs()).cwiseMax(w.hx.cwiseAbs());
       // pi_{k-1} is a term of rx by itself: E'pi = A'pi_k - pi_{k-1} cancels to a small
       // difference near a smooth optimum, while its rounding is eps |pi_{k-1}|.
-      if (k > 0) terms = std::max(terms, inf_norm(iterate(k - 1).pi));
+      if (k > 0) rv.tx = rv.tx.cwiseMax(iterate(k - 1).pi.cwiseAbs());
+      rv.fx += Scalar(0) * w.rx;
     }
   }
 
@@ -909,20 +997,17 @@ class OcpQpIpm {
     }
   }
 
-  Scalar objective(const Qp& qp) {
+  /// Cost at the iterate, from the products the last residual pass left in hx = Q x + S'u
+  /// and hu = R u + S x: 0.5 (x'hx + u'hu) = 0.5 x'Q x + u'S x + 0.5 u'R u.
+  Scalar objective(const Qp& qp) const {
     Scalar f = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = iterate(k);
-      Work& w = work_[idx(k)];
-      mul(w.hx, s.Q, z.x);  // scratch (no temporaries: Dynamic sizes must not allocate)
+      const Work& w = work_[idx(k)];
       f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
-      if (k < n_) {
-        mul(w.hu, s.R, z.u);
-        f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
-        mul(w.hu, s.S, z.x);
-        f += z.u.dot(w.hu);
-      }
+      if (k < n_) f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
+      if (w.nrows == 0) continue;
       // (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a slack beyond 1e154 would give 0 * inf.
       f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
            (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
@@ -957,6 +1042,7 @@ class OcpQpIpm {
   StageArray<Iterate, N> iterates_[2];
   int cur_ = 0;
   StageArray<Work, N> work_;
+  ResidualVectors rvec_;  // per-pass elementwise maxima (ResidualSums)
   Info info_;
   Index n_, nx_, nu_, ng_;
   Index m_ = 0;
