@@ -963,8 +963,11 @@ class OcpQpIpm {
     }
   }
 
+  // a = min(a, -v / dv) over dv < 0, for v > 0: -v / dv < a  <=>  v < -a dv, which is
+  // false for every dv >= 0; the division runs only when the ratio binds (rarely, since a
+  // only decreases), not for every side of every row.
   static void ratio(Scalar v, Scalar dv, Scalar& a) {
-    if (dv < 0) a = std::min(a, -v / dv);
+    if (v < -a * dv) a = std::min(a, -v / dv);  // min: the test rounds differently from the quotient
   }
 
   /// z <- z + a dz on stage k.
