@@ -85,7 +85,8 @@
 
 namespace rtoc {
 
-/// \brief Initialisation levels of the interior-point iterate.
+/// \brief Initialisation levels of the interior-point iterate (of problems with
+/// inequalities: without them one Newton step from zero is the solution, see start_plain).
 enum class OcpQpWarmStart : unsigned char {
   Cold,        ///< x = u = pi = 0 (x_0 = x0 when fixed), slacks from the bounds, lam = mu0 / t
   Primal,      ///< x, u from the stored solution (after `shift()` if called); slacks/duals cold
