@@ -628,14 +628,15 @@ class OcpQpIpm {
     }
   }
 
-  /// Running maxima and sums of one residual pass: scalars for the listed rows, and
-  /// elementwise maxima of |rx|, |rb|, |ru| and of the floor terms over the stages, reduced
-  /// once per pass (a reduction per stage vector, with the NaN test below, ran as a serial
-  /// scalar chain). The vector max instructions may drop a NaN, so the pass also sums
-  /// rx * 0, rb * 0, ru * 0: 0 when every residual is finite, NaN otherwise.
+  /// Running maxima and sums of one residual pass over the listed rows (soft-side
+  /// stationarity, inequality residuals, complementarity, the multipliers' floor term).
   struct ResidualSums {
-    Scalar rs = 0, re = 0, ri = 0, comp = 0, terms = 0;
+    Scalar rs = 0, ri = 0, comp = 0, terms = 0;
   };
+  /// Elementwise maxima of |rx|, |rb|, |ru| and of the floor terms over the stages of one
+  /// pass, reduced once at its end (a reduction per stage vector, NaN-aware, ran as a
+  /// serial scalar chain). The vector max instructions may drop a NaN, so the pass also
+  /// sums rx * 0, rb * 0, ru * 0: 0 when every residual is finite, NaN otherwise.
   struct ResidualVectors {
     StateVec rx, rb, tx, fx;  // max |rx|, max |rb|, max of the rx terms, sum of (rx, rb) * 0
     InputVec ru, tu, fu;      // max |ru|, max of the ru terms, sum of ru * 0
@@ -674,19 +675,17 @@ class OcpQpIpm {
     return finish_residuals(r);
   }
 
-  Scalar finish_residuals(ResidualSums r) {
+  Scalar finish_residuals(const ResidualSums& r) {
     const ResidualVectors& v = rvec_;
     const auto vmax = [](const auto& x) { return x.size() > 0 ? Scalar(x.maxCoeff()) : Scalar(0); };
     const auto vsum = [](const auto& x) { return x.size() > 0 ? Scalar(x.sum()) : Scalar(0); };
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     const bool finite = vsum(v.fx) + vsum(v.fu) == Scalar(0);
-    r.rs = finite ? std::max({r.rs, vmax(v.rx), vmax(v.ru)}) : inf;
-    r.re = finite ? std::max(r.re, vmax(v.rb)) : inf;
-    r.terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
-    info_.res_stationarity = r.rs;
+    const Scalar terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
+    info_.res_stationarity = finite ? std::max({r.rs, vmax(v.rx), vmax(v.ru)}) : inf;
     // A non-finite term leaves no floor (the residual test then decides alone).
-    stat_floor_ = std::isfinite(r.terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * r.terms : Scalar(0);
-    info_.res_equality = r.re;
+    stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
+    info_.res_equality = finite ? vmax(v.rb) : inf;
     info_.res_inequality = r.ri;
     const Scalar mu = m_ > 0 ? r.comp / Scalar(m_) : Scalar(0);
     info_.res_complementarity = mu;
