@@ -706,6 +706,34 @@ TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {
     EXPECT_EQ(a, Status::Success);
     EXPECT_EQ(b, Status::Success);
   }
+  // The path without inequalities (start at zero, one Newton step) allocates nothing either.
+  auto fu = fq;
+  auto du = dq;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (Index k = 0; k <= 30; ++k) {
+    fu[k].lbu.setConstant(-inf);
+    fu[k].ubu.setConstant(inf);
+    fu[k].lbx.setConstant(-inf);
+    fu[k].ubx.setConstant(inf);
+    du[k].lbu = fu[k].lbu;
+    du[k].ubu = fu[k].ubu;
+    du[k].lbx = fu[k].lbx;
+    du[k].ubx = fu[k].ubx;
+  }
+  Status su = Status::InvalidInput, sd = Status::InvalidInput;
+  Index mu = -1, md = -1;
+  {
+    rtoc::testing::AllocationScope scope;
+    su = fs.solve(fu).status;
+    mu = fs.info().inequality_count;
+    sd = ds.solve(du).status;
+    md = ds.info().inequality_count;
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(su, Status::Success);
+  EXPECT_EQ(sd, Status::Success);
+  EXPECT_EQ(mu, 0);
+  EXPECT_EQ(md, 0);
   // Rejected input and warm start paths allocate nothing either.
   dq[3].A(0, 0) = std::numeric_limits<double>::quiet_NaN();
   ds.settings().warm_start = rtoc::OcpQpWarmStart::PrimalDual;
