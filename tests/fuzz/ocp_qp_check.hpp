@@ -24,6 +24,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 #include "fuzz_check.hpp"
@@ -300,7 +301,13 @@ void check_ocp_qp_success(const Qp& qp, const Solver& solver, const char* who) {
   }
   // The objective includes constant terms (x0'Q x0 with x0 fixed) that may overflow on
   // finite data; it is compared only when its absolute-value sum is finite.
-  const double oal = kRound * kEps * obj_abs;
+  // Plus the absolute error of gradual underflow: a product or sum below the normal range
+  // errs by up to one denorm_min, not eps relative (an objective of -6.6e-317 evaluated in
+  // two orders differed by one denorm_min); at most ~2 operations per term, in each of the
+  // two evaluations, with <= (N + 1)(nx + nu + ng + 1)^2 terms.
+  const double nrow = double(qp.nx() + qp.nu() + qp.ng() + 1);
+  const double oal = kRound * kEps * obj_abs +
+                     4.0 * double(qp.horizon() + 1) * nrow * nrow * std::numeric_limits<double>::denorm_min();
   if (std::isfinite(oal))
     FUZZ_CHECK(std::fabs(obj - info.objective) <= oal, "%s: objective %.17g, recomputed %.17g (allowance %.3e)",
              who, info.objective, obj, oal);
