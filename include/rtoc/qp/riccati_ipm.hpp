@@ -15,10 +15,10 @@
 /// ```
 ///   factorize:  P_N = Qt_N
 ///     k = N-1..0:  PA = P_{k+1} A,  PB = P_{k+1} B                  (pa, pb)
-///                  Re = Rt + B'PB = L L'                             (re: L in place, else NotPositiveDefinite)
+///                  Re = Rt + B'PB = L D L'                           (re: L, d in place, rd = 1/d; else NotPositiveDefinite)
 ///                  Ge = St + B'PA,  K_k' = -Ge' Re^{-1}              (ge, kt; K = kt')
 ///                  P_k = Qt + A'PA + K_k'Ge, lower triangle, mirrored (skipped at k = 0 when x0 fixed)
-///     free x0:     P_0 = L0 L0'                                      (l0)
+///     free x0:     P_0 = L0 D0 L0'                                   (l0, rd0)
 ///   solve:      p_N = hx_N
 ///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
 ///                  k_k = -Re^{-1} g,  p_k = hx_k + A'w + K_k'g
@@ -27,7 +27,7 @@
 ///                  dpi_k = P_{k+1} dx_{k+1} + p_{k+1}
 /// ```
 /// Flops of one factorisation (leading terms, general rows excluded): per stage
-/// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (Cholesky) +
+/// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (L D L') +
 /// 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`, of which the two symmetric products
 /// A'PA and K'Ge compute only their lower triangle by panels of four columns (a fraction
 /// `(nx + 4)/(2 nx)` of the entries for nx a multiple of 4: 2/3 at nx = 12; all of them at
@@ -68,13 +68,14 @@ class RiccatiBackend {
   struct StageFactor {
     StateMat P, pa;
     Mat<Scalar, NX, NU> pb, kt;
-    SqMat<Scalar, NU> re;  // Re, then its Cholesky factor L in the lower triangle
+    SqMat<Scalar, NU> re;  // Re, then its L D L' factor (ldlt_in_place)
+    Vec<Scalar, NU> rd;    // reciprocal pivots 1/d_j of that factor
     GainMat ge, K;
     Vec<Scalar, NU> kff, g;
     Vec<Scalar, NX> p, w;
     explicit StageFactor(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU))
         : P(StateMat::Zero(nx, nx)), pa(StateMat::Zero(nx, nx)), pb(Mat<Scalar, NX, NU>::Zero(nx, nu)),
-          kt(Mat<Scalar, NX, NU>::Zero(nx, nu)), re(SqMat<Scalar, NU>::Zero(nu, nu)),
+          kt(Mat<Scalar, NX, NU>::Zero(nx, nu)), re(SqMat<Scalar, NU>::Zero(nu, nu)), rd(Vec<Scalar, NU>::Zero(nu)),
           ge(GainMat::Zero(nu, nx)), K(GainMat::Zero(nu, nx)),
           kff(Vec<Scalar, NU>::Zero(nu)), g(Vec<Scalar, NU>::Zero(nu)), p(Vec<Scalar, NX>::Zero(nx)),
           w(Vec<Scalar, NX>::Zero(nx)) {}
@@ -83,7 +84,7 @@ class RiccatiBackend {
 
   /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates once.
   RiccatiBackend(Index horizon, Index nx, Index nu, Index ng)
-      : f_(make(horizon, StageFactor(nx, nu))), l0_(StateMat::Zero(nx, nx)), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
+      : f_(make(horizon, StageFactor(nx, nu))), l0_(StateMat::Zero(nx, nx)), rd0_(Vec<Scalar, NX>::Zero(nx)), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
     gc_.setZero();
     gd_.setZero();
   }
@@ -121,11 +122,11 @@ class RiccatiBackend {
           mul_add(f.ge, gd_.transpose(), s.C);
         }
       }
-      if (!cholesky_in_place(f.re)) return Status::NotPositiveDefinite;
+      if (!ldlt_in_place(f.re, f.rd)) return Status::NotPositiveDefinite;
       // K' = -Ge' Re^-1 by column operations on the nx-long columns of K' (the row
       // operations of K = -Re^-1 Ge would run along its short columns).
       f.kt = -f.ge.transpose();
-      solve_right_in_place(f.re, f.kt);
+      solve_right_in_place(f.re, f.rd, f.kt);
       f.K = f.kt.transpose();
       if (k == 0 && x0_fixed) break;
       f.P = s.Q;
@@ -138,7 +139,7 @@ class RiccatiBackend {
     }
     if (!x0_fixed) {
       l0_ = f_[0].P;
-      if (!cholesky_in_place(l0_)) return Status::NotPositiveDefinite;
+      if (!ldlt_in_place(l0_, rd0_)) return Status::NotPositiveDefinite;
     }
     if (!all_finite(f_[0].K)) return Status::NumericalFailure;
     valid_ = true;
@@ -170,7 +171,7 @@ class RiccatiBackend {
       f.g = w.hu;
       kernels::matvec<true>(f.g, w.bt, f.w);
       f.kff = -f.g;
-      llt_solve_in_place(f.re, f.kff);
+      ldlt_solve_in_place(f.re, f.rd, f.kff);
       if (k == 0 && x0_fixed) break;
       f.p = w.hx;
       kernels::matvec<true>(f.p, w.at, f.w);
@@ -181,7 +182,7 @@ class RiccatiBackend {
       w0.dx.setZero();
     } else {
       w0.dx = -f_[0].p;
-      llt_solve_in_place(l0_, w0.dx);
+      ldlt_solve_in_place(l0_, rd0_, w0.dx);
     }
     for (Index k = 0; k < n_; ++k) {
       const auto& s = qp[k];
@@ -235,49 +236,65 @@ class RiccatiBackend {
       (void)P;
     }
   }
-  // Cholesky pivot test relative to each pivot's own diagonal entry: L_ii^2 = A_ii - sum_j L_ij^2,
-  // so L_ii^2 <= 8 eps A_ii means the pivot was lost to cancellation (numerically singular).
-  // A test relative to max_i A_ii would reject the well-posed, badly row-scaled matrices
-  // that barrier terms W = lam/t ~ 1e12 produce near convergence.
+  // Re_k (and P_0 with x0 free) are factorised as L D L' (unit lower L) rather than
+  // L L': on the backward recursion's dependent chain each pivot then costs one division
+  // (the reciprocal 1/d_j, which the next columns need) instead of a square root followed
+  // by a division, and the triangular solves multiply by stored reciprocals.
   //
-  // cholesky_in_place: A = L L' over A's lower triangle (upper triangle left as it was),
-  // left-looking, with that pivot test; plain loops that the compiler unrolls at fixed
-  // sizes (Eigen's LLT runs its generic blocked code even for a 1 x 1 or 4 x 4 matrix).
-  // Used for Re_k and for P_0 (x0 free).
-  template <typename M>
-  static bool cholesky_in_place(M& a) {
+  // Pivot test relative to each pivot's own diagonal entry: d_j = A_jj - sum_p L_jp^2 d_p
+  // (the L L' pivot squared), so d_j <= 8 eps A_jj means the pivot was lost to
+  // cancellation (numerically singular). A test relative to max_i A_ii would reject the
+  // well-posed, badly row-scaled matrices that barrier terms W = lam/t ~ 1e12 produce near
+  // convergence.
+  //
+  // ldlt_in_place: A = L D L' from A's lower triangle, left-looking by columns; on return
+  // the strict lower triangle holds L, the diagonal d, `rd` the reciprocals 1/d_j, and the
+  // strict upper triangle the scratch v_ij = L_ij d_j (stored at (j, i), read by the later
+  // columns: v_ij = A_ij - sum_{p<j} L_ip v_jp, d_j = A_jj - sum_{p<j} L_jp v_jp). Plain
+  // loops that the compiler unrolls at fixed sizes (Eigen's LDLT pivots and runs generic
+  // blocked code even for a 1 x 1 or 4 x 4 matrix).
+  template <typename M, typename V>
+  static bool ldlt_in_place(M& a, V& rd) {
     const Index n = a.rows();
     for (Index j = 0; j < n; ++j) {
       const Scalar ajj = a(j, j);
       Scalar d = ajj;
-      for (Index p = 0; p < j; ++p) d -= a(j, p) * a(j, p);
+      for (Index p = 0; p < j; ++p) d -= a(j, p) * a(p, j);
       if (!(d > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(ajj)) || !std::isfinite(d))
         return false;
-      const Scalar ljj = std::sqrt(d);
-      a(j, j) = ljj;
-      const Scalar r = Scalar(1) / ljj;
+      a(j, j) = d;
+      const Scalar r = Scalar(1) / d;
+      rd(j) = r;
       for (Index i = j + 1; i < n; ++i) {
         Scalar v = a(i, j);
-        for (Index p = 0; p < j; ++p) v -= a(i, p) * a(j, p);
+        for (Index p = 0; p < j; ++p) v -= a(i, p) * a(p, j);
+        a(j, i) = v;
         a(i, j) = v * r;
       }
     }
     return true;
   }
-  // X <- X (L L')^-1 for the lower factor L: Y L' = X forward over the columns
-  // (column j of Y L' is sum_{i <= j} L_ji Y_i), then X L = Y backward (column j of X L
-  // is sum_{i >= j} L_ij X_i); every operation is on a whole column of X.
-  template <typename LM, typename XM>
-  static void solve_right_in_place(const LM& l, XM& x) {
+  // b <- (L D L')^-1 b for the factor of ldlt_in_place (unit L, reciprocal pivots rd).
+  template <typename LM, typename V, typename B>
+  static void ldlt_solve_in_place(const LM& l, const V& rd, B& b) {
     const Index n = l.rows();
-    for (Index j = 0; j < n; ++j) {
+    for (Index i = 1; i < n; ++i)
+      for (Index j = 0; j < i; ++j) b(i) -= l(i, j) * b(j);
+    for (Index i = 0; i < n; ++i) b(i) *= rd(i);
+    for (Index i = n - 2; i >= 0; --i)
+      for (Index j = i + 1; j < n; ++j) b(i) -= l(j, i) * b(j);
+  }
+  // X <- X (L D L')^-1: Y L' = X forward over the columns (column j of Y L' is
+  // Y_j + sum_{i < j} L_ji Y_i), Z = Y D^-1, then X L = Z backward (column j of X L is
+  // X_j + sum_{i > j} L_ij X_i); every operation is on a whole column of X.
+  template <typename LM, typename V, typename XM>
+  static void solve_right_in_place(const LM& l, const V& rd, XM& x) {
+    const Index n = l.rows();
+    for (Index j = 1; j < n; ++j)
       for (Index i = 0; i < j; ++i) x.col(j) -= l(j, i) * x.col(i);
-      x.col(j) *= Scalar(1) / l(j, j);
-    }
-    for (Index j = n - 1; j >= 0; --j) {
+    for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
+    for (Index j = n - 2; j >= 0; --j)
       for (Index i = j + 1; i < n; ++i) x.col(j) -= l(i, j) * x.col(i);
-      x.col(j) *= Scalar(1) / l(j, j);
-    }
   }
   static StageArray<StageFactor, N> make(Index horizon, const StageFactor& proto) {
     if constexpr (N == Dynamic) {
@@ -291,7 +308,8 @@ class RiccatiBackend {
   }
 
   StageArray<StageFactor, N> f_;
-  StateMat l0_;  // Cholesky factor of P_0 (x0 free), lower triangle
+  StateMat l0_;                // L D L' factor of P_0 (x0 free), see ldlt_in_place
+  Vec<Scalar, NX> rd0_;        // its reciprocal pivots
   Mat<Scalar, NG, NX> gc_;
   Mat<Scalar, NG, NU> gd_;
   Index n_;
