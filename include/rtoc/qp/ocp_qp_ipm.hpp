@@ -44,6 +44,9 @@
 /// also give W and the backend's wx, wu, wg of the next factorisation). Every elementwise
 /// loop runs over the rows with a finite side only
 /// (`Work::rows`, listed by setup()); the other rows keep placeholders no pass reads.
+/// Without inequalities an iteration is the factorisation (at most once per solve) and one
+/// solve whose forward sweep also updates the iterate (full step) and evaluates the
+/// residuals (plain_step).
 ///
 /// Termination on scaled residuals (all infinity norms):
 /// `|rx, ru, rs| <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)`, where the
@@ -423,10 +426,15 @@ class OcpQpIpm {
           plain_reg_ = settings_.reg_primal;
         }
       }
-      // Predictor (affine scaling): rc = t lam.
-      const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
       Scalar alpha = Scalar(1);
-      if (m_ > 0) {
+      if (plain) {
+        // Without inequalities the step is the full Newton step: the update and the
+        // residuals run inside the solve's forward sweep (plain_step).
+        info_.step_primal = info_.step_dual = alpha;
+        mu = plain_step(qp);
+      } else {
+        // Predictor (affine scaling): rc = t lam.
+        const Scalar alpha_aff = newton_direction(qp, false, Scalar(0));
         // mu at the affine trial point: (t + a dt)'(lam + a dlam) / m = (comp + a c1 + a^2 c2) / m
         // with c1 = t'dlam + lam'dt, c2 = dt'dlam summed by the predictor's recovery.
         const Scalar mu_aff = (mu * Scalar(m_) + alpha_aff * (aff_c1_ + alpha_aff * aff_c2_)) / Scalar(m_);
@@ -438,9 +446,9 @@ class OcpQpIpm {
         // mu far below what termination needs only inflates W = lam/t and the round-off.
         const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
         alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
+        info_.step_primal = info_.step_dual = alpha;
+        mu = update_and_residuals(qp, alpha);
       }
-      info_.step_primal = info_.step_dual = alpha;
-      mu = update_and_residuals(qp, alpha);
       if (alpha < settings_.min_step) {
         if (++small_steps >= settings_.max_small_steps) {
           info_.status = Status::MinStepReached;
@@ -672,6 +680,24 @@ class OcpQpIpm {
       if (k < n_) update_stage(k + 1, a);
       stage_residuals(qp, k, r);
     }
+    return finish_residuals(r);
+  }
+
+  /// Newton step of a problem without inequalities, taken in full, with the update and the
+  /// residuals inside the backend's forward sweep: once dx_k, du_k, dpi_k are final
+  /// (after(k)), stage k is updated and stage k - 1, whose residuals read x_k and
+  /// pi_{k-2}, is evaluated. The residual products (independent work) then overlap with
+  /// the sweep's dependent chain instead of running in a pass of their own. Returns mu (0).
+  Scalar plain_step(const Qp& qp) {
+    ResidualSums r;
+    rvec_.reset();
+    detail::staged_solve(
+        backend_, qp, work_, qp.x0_fixed, [&](Index k) { newton_rhs(qp, k, false, Scalar(0)); },
+        [&](Index k) {
+          update_stage(k, Scalar(1));
+          if (k > 0) stage_residuals(qp, k - 1, r);
+          if (k == n_) stage_residuals(qp, n_, r);
+        });
     return finish_residuals(r);
   }
 
