@@ -31,6 +31,7 @@
 #include "rtoc/core/linalg.hpp"
 #include "rtoc/core/types.hpp"
 
+
 namespace rtoc {
 namespace kernels {
 
@@ -55,7 +56,7 @@ constexpr bool fixed_shapes() noexcept {
 
 /// Block D(r0 : r0 + M, c0 : c0 + W) (+)= L(r0 : r0 + M, 0 : K) R(0 : K, c0 : c0 + W).
 template <int M, int K, int W, bool Add, typename DM, typename LM, typename RM>
-void block_product(DM& d, Index r0, Index c0, const LM& l, const RM& r) {
+RTOC_FLATTEN void block_product(DM& d, Index r0, Index c0, const LM& l, const RM& r) {
   using Scalar = typename DM::Scalar;
   using V = Vec<Scalar, M>;
   constexpr int ldl = LM::RowsAtCompileTime, ldr = RM::RowsAtCompileTime, ldd = DM::RowsAtCompileTime;
@@ -131,7 +132,7 @@ void mirror_lower(M& a) noexcept {
 
 /// \brief `y = a x` (Add = false) or `y += a x` (Add = true); y must not alias x.
 template <bool Add, typename YV, typename AM, typename XV>
-void matvec(YV& y, const AM& a, const XV& x) {
+RTOC_FLATTEN void matvec(YV& y, const AM& a, const XV& x) {
   if constexpr (detail::fixed_shapes<YV, AM, XV>() && AM::ColsAtCompileTime >= 8) {
     using Scalar = typename YV::Scalar;
     constexpr int m = AM::RowsAtCompileTime, k = AM::ColsAtCompileTime;

@@ -8,6 +8,18 @@
 
 #include <Eigen/Core>
 
+/// \brief Function attribute: every call inside the function is inlined into it (GCC,
+/// Clang; empty elsewhere). Used on the small per-stage kernels and passes of the solvers:
+/// Eigen's fixed-size assignments are only `inline` there (EIGEN_STRONG_INLINE forces
+/// inlining on MSVC alone), and inside a large caller GCC kept `acc += column * scalar` of
+/// 12- and 16-long vectors as an out-of-line call per accumulation, the accumulators
+/// passed through memory.
+#if defined(__GNUC__) || defined(__clang__)
+#define RTOC_FLATTEN __attribute__((flatten))
+#else
+#define RTOC_FLATTEN
+#endif
+
 namespace rtoc {
 
 /// Index type of all rtoc containers (same as Eigen's).
