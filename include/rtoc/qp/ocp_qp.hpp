@@ -163,7 +163,7 @@ struct OcpQp {
   ///         a lower bound is +inf or an upper bound -inf, a soft penalty is negative or
   ///         not finite, or (x0 fixed) x0 is not finite; Success otherwise.
   ///         Definiteness is not checked here: the solver reports NotPositiveDefinite.
-  Status validate() const {
+  RTOC_FLATTEN Status validate() const {
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     if (x0_fixed && !all_finite(x0)) return Status::InvalidInput;
     for (Index k = 0; k <= n_; ++k) {

@@ -478,7 +478,7 @@ class OcpQpIpm {
   const Iterate& solution(Index k) const { return iterates_[cur_ ^ 1][idx(k)]; }
 
   /// Masks, sanitised bounds, problem scales and the inequality count m.
-  void setup(const Qp& qp) {
+  RTOC_FLATTEN void setup(const Qp& qp) {
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     m_ = 0;
     Scalar stat = 1, eq = 1, ineq = 1;
@@ -536,7 +536,7 @@ class OcpQpIpm {
     info_.inequality_count = m_;
   }
 
-  void initialise(const Qp& qp) {
+  RTOC_FLATTEN void initialise(const Qp& qp) {
     const OcpQpWarmStart ws = has_solution_ ? settings_.warm_start : OcpQpWarmStart::Cold;
     const Scalar floor = settings_.warm_start_floor;
     for (Index k = 0; k <= n_; ++k) {
@@ -583,7 +583,7 @@ class OcpQpIpm {
   /// row multipliers and slacks at their placeholders, and the residuals of that point,
   /// which are data: rx = Q x_0 + q at stage 0 (q elsewhere), ru = S x_0 + r (r), rb = A x_0
   /// + b (b), no barrier terms. (The warm start has nothing to offer here.)
-  void start_plain(const Qp& qp) {
+  RTOC_FLATTEN void start_plain(const Qp& qp) {
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       Iterate& z = iterate(k);
@@ -701,7 +701,7 @@ class OcpQpIpm {
     return finish_residuals(r);
   }
 
-  Scalar finish_residuals(const ResidualSums& r) {
+  RTOC_FLATTEN Scalar finish_residuals(const ResidualSums& r) {
     const ResidualVectors& v = rvec_;
     const auto vmax = [](const auto& x) { return x.size() > 0 ? Scalar(x.maxCoeff()) : Scalar(0); };
     const auto vsum = [](const auto& x) { return x.size() > 0 ? Scalar(x.sum()) : Scalar(0); };
@@ -719,7 +719,7 @@ class OcpQpIpm {
   }
 
   /// Residuals of stage k (reads x_{k+1} and pi_{k-1}), accumulated into `acc`.
-  void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
+  RTOC_FLATTEN void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
     Scalar& rs = acc.rs;
     ResidualVectors& rv = rvec_;
     Scalar& ri = acc.ri;
@@ -828,7 +828,7 @@ class OcpQpIpm {
   }
 
   /// Farkas test of the file comment on the current dual iterate.
-  bool infeasible(const Qp& qp) const {
+  RTOC_FLATTEN bool infeasible(const Qp& qp) const {
     Scalar cert = 0, h = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
@@ -877,7 +877,7 @@ class OcpQpIpm {
   }
 
   /// g = (rc + lam rq)/t; soft: rho = rs + g + rcs/s, geff = g - W rho / Ws; hx, hu of stage k.
-  void newton_rhs(const Qp& qp, Index k, bool corrector, Scalar smu) {
+  RTOC_FLATTEN void newton_rhs(const Qp& qp, Index k, bool corrector, Scalar smu) {
     const auto& s = qp[k];
     const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
@@ -933,7 +933,7 @@ class OcpQpIpm {
 
   /// Inequality directions of stage k from dx_k, du_k; step-to-boundary ratio into `a`;
   /// with `affine`, the sums c1 += t dlam + lam dt, c2 += dt dlam of the affine mu.
-  void recover(const Qp& qp, Index k, bool affine, Scalar& a) {
+  RTOC_FLATTEN void recover(const Qp& qp, Index k, bool affine, Scalar& a) {
     const auto& s = qp[k];
     const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
@@ -997,7 +997,7 @@ class OcpQpIpm {
   }
 
   /// z <- z + a dz on stage k.
-  void update_stage(Index k, Scalar a) {
+  RTOC_FLATTEN void update_stage(Index k, Scalar a) {
     Iterate& z = iterate(k);
     const Work& w = work_[idx(k)];
     z.x += a * w.dx;
@@ -1028,7 +1028,7 @@ class OcpQpIpm {
 
   /// Cost at the iterate, from the products the last residual pass left in hx = Q x + S'u
   /// and hu = R u + S x: 0.5 (x'hx + u'hu) = 0.5 x'Q x + u'S x + 0.5 u'R u.
-  Scalar objective(const Qp& qp) const {
+  RTOC_FLATTEN Scalar objective(const Qp& qp) const {
     Scalar f = 0;
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];

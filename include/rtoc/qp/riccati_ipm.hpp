@@ -92,7 +92,7 @@ class RiccatiBackend {
   /// \brief Backward matrix recursion (reads at, bt, wx, wu, wg of `work`).
   /// \return Success, or NotPositiveDefinite when some Re_k (or P_0 with x0 free) is not
   ///         numerically positive definite, or NumericalFailure for a non-finite factor
-  Status factorize(const Qp& qp, const StageArray<Work, N>& work, bool x0_fixed, Scalar reg) {
+  RTOC_FLATTEN Status factorize(const Qp& qp, const StageArray<Work, N>& work, bool x0_fixed, Scalar reg) {
     valid_ = false;
     {
       const auto& s = qp[n_];
