@@ -617,6 +617,26 @@ TEST_F(RiccatiIpmRejects, AsymmetricWeight) {
   bad[1].Q(0, 1) += 1e-3;
   expect_status(bad, Status::InvalidInput);
 }
+// Every non-finite kind in the weight matrices, on and off the diagonal (an off-diagonal
+// pair set symmetrically, so that only the finiteness test can reject it: Inf - Inf is
+// NaN, which a maximum may drop), running and terminal stages.
+TEST_F(RiccatiIpmRejects, NonFiniteWeightMatrices) {
+  const double kinds[] = {std::numeric_limits<double>::quiet_NaN(), kInf, -kInf};
+  for (const double v : kinds) {
+    for (int where = 0; where < 5; ++where) {
+      DynQp bad = qp;
+      switch (where) {
+        case 0: bad[2].Q(1, 1) = v; break;
+        case 1: bad[2].Q(0, 2) = bad[2].Q(2, 0) = v; break;
+        case 2: bad[6].Q(2, 2) = v; break;
+        case 3: bad[0].R(1, 1) = v; break;
+        default: bad[4].R(0, 1) = bad[4].R(1, 0) = v; break;
+      }
+      SCOPED_TRACE(testing::Message() << "value " << v << " case " << where);
+      expect_status(bad, Status::InvalidInput);
+    }
+  }
+}
 TEST_F(RiccatiIpmRejects, NegativeSoftPenalty) {
   DynQp bad = qp;
   bad[1].Zu(0) = -1;

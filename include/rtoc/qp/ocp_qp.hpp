@@ -169,14 +169,15 @@ struct OcpQp {
     for (Index k = 0; k <= n_; ++k) {
       const Stage& s = stage[size_t(k)];
       const bool term = (k == n_);
-      if (!all_finite(s.Q) || !all_finite(s.q) || !is_symmetric(s.Q)) return Status::InvalidInput;
+      // (is_symmetric is also false for a non-finite matrix: Q and R are not tested twice.)
+      if (!all_finite(s.q) || !is_symmetric(s.Q)) return Status::InvalidInput;
       if (!all_finite(s.C) || !bounds_ok(s.lg, s.ug, inf)) return Status::InvalidInput;
       if (!bounds_ok(s.lbx, s.ubx, inf)) return Status::InvalidInput;
       if (!penalty_ok(s.zl) || !penalty_ok(s.zu) || !penalty_ok(s.Zl) || !penalty_ok(s.Zu))
         return Status::InvalidInput;
       if (term) continue;
       if (!all_finite(s.A) || !all_finite(s.B) || !all_finite(s.b)) return Status::InvalidInput;
-      if (!all_finite(s.S) || !all_finite(s.R) || !all_finite(s.r) || !is_symmetric(s.R))
+      if (!all_finite(s.S) || !all_finite(s.r) || !is_symmetric(s.R))
         return Status::InvalidInput;
       if (!all_finite(s.D) || !bounds_ok(s.lbu, s.ubu, inf)) return Status::InvalidInput;
     }
