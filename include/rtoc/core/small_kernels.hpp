@@ -31,7 +31,6 @@
 #include "rtoc/core/linalg.hpp"
 #include "rtoc/core/types.hpp"
 
-
 namespace rtoc {
 namespace kernels {
 
