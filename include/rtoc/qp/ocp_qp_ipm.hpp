@@ -430,7 +430,6 @@ class OcpQpIpm {
       if (plain) {
         // Without inequalities the step is the full Newton step: the update and the
         // residuals run inside the solve's forward sweep (plain_step).
-        info_.step_primal = info_.step_dual = alpha;
         mu = plain_step(qp);
       } else {
         // Predictor (affine scaling): rc = t lam.
@@ -446,9 +445,9 @@ class OcpQpIpm {
         // mu far below what termination needs only inflates W = lam/t and the round-off.
         const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
         alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
-        info_.step_primal = info_.step_dual = alpha;
         mu = update_and_residuals(qp, alpha);
       }
+      info_.step_primal = info_.step_dual = alpha;
       if (alpha < settings_.min_step) {
         if (++small_steps >= settings_.max_small_steps) {
           info_.status = Status::MinStepReached;
