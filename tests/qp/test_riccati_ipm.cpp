@@ -754,6 +754,20 @@ TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {
   EXPECT_EQ(sd, Status::Success);
   EXPECT_EQ(mu, 0);
   EXPECT_EQ(md, 0);
+  // Free x0 (x_0 a decision variable: the L D L' of P_0 with its reciprocal pivots).
+  auto ff = fq;
+  auto df = dq;
+  ff.x0_fixed = false;
+  df.x0_fixed = false;
+  Status sf = Status::InvalidInput, sg = Status::InvalidInput;
+  {
+    rtoc::testing::AllocationScope scope;
+    sf = fs.solve(ff).status;
+    sg = ds.solve(df).status;
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(sf, Status::Success);
+  EXPECT_EQ(sg, Status::Success);
   // Rejected input and warm start paths allocate nothing either.
   dq[3].A(0, 0) = std::numeric_limits<double>::quiet_NaN();
   ds.settings().warm_start = rtoc::OcpQpWarmStart::PrimalDual;
