@@ -485,6 +485,66 @@ TEST_F(DareRejects, UncontrollableStableModeIsAccepted) {
     EXPECT_NEAR(res.P(0, 0), 1.0 / (1.0 - 0.25), 1e-12);  // decoupled Lyapunov: p = 1/(1-a^2)
   }
 }
+TEST_F(DareRejects, ResultTheResidualCannotVerifyIsNotASuccess) {
+  // fuzz_dare finding: A has entries 1e150 and 1e-300, B 1e150 and 0.37. The exact
+  // solution is PD (P >= Q for S = 0: P = Q + K'RK + Acl'P Acl) with
+  // P11 = (Q11 + R) / (1 - 0.37^2) = 2.3e8, but A'PA and G'K cancel from 1e308 (unscaled),
+  // so no double P is distinguishable from it through the residual: Doubling returned
+  // P11 = -2.2e7 (lambda_min -3.5e7) and Iterative P11 = 0, both with residual 0.
+  // Every method must now refuse (NumericalFailure, or NotStabilizable from the PBH
+  // test, which at |[A B]| = 1.4e150 sees no control on the second state) and keep the
+  // previous solution.
+  Eigen::Matrix2d a2, q2;
+  a2 << -1.5, -1e150, -2.2121481363904806e-227, 1e-300;
+  const Eigen::Vector2d b2(1e150, 0.37058060578316931);
+  q2 << 99981545.559400246, 40765859.284890436, 40765859.284890436, 99981545.559400246;
+  const Eigen::Matrix<double, 1, 1> r2 = Eigen::Matrix<double, 1, 1>::Constant(99981545.559400246);
+  for (bool verify : {true, false})
+    for (DareMethod m : kAllMethods) {
+      DareSettings<double> st = with(m);
+      st.verify_stability = verify;
+      Solver solver(st);
+      ASSERT_EQ(solver.solve(a, b, q, r).status, Status::Success);
+      const Eigen::Matrix2d p0 = solver.P();
+      const Eigen::Matrix<double, 1, 2> k0 = solver.K();
+      const Status got = solver.solve(a2, b2, q2, r2).status;
+      EXPECT_TRUE(got == Status::NumericalFailure || got == Status::NotStabilizable)
+          << rtoc::to_string(m) << " verify " << verify << ": " << rtoc::to_string(got) << ", P = " << solver.P();
+      EXPECT_EQ(solver.P(), p0);
+      EXPECT_EQ(solver.K(), k0);
+    }
+  // fuzz_dare finding: A ~ 2e6 with B = 0.18 (1, 1)' and weights ~1e-10. Doubling
+  // returned P 27 % off the exact one (1.26e20 / 1.35e20 on the diagonal, 100-digit
+  // value iteration in mpmath) with residual 0.96, far above the residual's rounding
+  // bound 4e-3: not a solution, so not a Success (before: Success, reported rho 0.64,
+  // rho(A - BK) recomputed 1.10).
+  Eigen::Matrix2d a3, q3;
+  a3 << 0, -1890623.33104448, -2000000, 180392.15686274489;
+  const Eigen::Vector2d b3(0.1803921568627449, 0.1803921568627449);
+  q3 << 8.9075413302575941e-10, -4.509803921568623e-11, -4.509803921568623e-11, 3.190082660515186e-10;
+  const Eigen::Matrix<double, 1, 1> r3 = Eigen::Matrix<double, 1, 1>::Constant(3.6233634768867114e-10);
+  for (DareMethod m : kAllMethods) {
+    Solver solver(with(m));
+    ASSERT_EQ(solver.solve(a, b, q, r).status, Status::Success);
+    const Eigen::Matrix2d p0 = solver.P();
+    const Status got = solver.solve(a3, b3, q3, r3).status;
+    EXPECT_TRUE(got == Status::NumericalFailure || got == Status::NotStabilizable)
+        << rtoc::to_string(m) << ": " << rtoc::to_string(got) << ", residual " << solver.result().residual;
+    EXPECT_EQ(solver.P(), p0);
+  }
+  // The same check accepts a badly scaled but verifiable problem: A = 1e5 ones(2) makes
+  // A'PA ~ 1e10 |P| cancel, a rounding of ~1e-6 |P|. Schur (and Automatic through it)
+  // solves it; Doubling (W = I + GH singular to rounding) and Iterative (rate ~1) fail on
+  // it for their own reasons, as before the check. Reference: the residual, to its
+  // rounding level 1e-5, and P >= Q (S = 0).
+  for (DareMethod m : {DareMethod::Automatic, DareMethod::Schur}) {
+    Solver solver(with(m));
+    const auto& res = solver.solve(Eigen::Matrix2d::Constant(1e5), Eigen::Vector2d(1, 2), q, r);
+    EXPECT_EQ(res.status, Status::Success) << rtoc::to_string(m);
+    EXPECT_LT(res.residual, 1e-4);
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(res.P - q).eigenvalues().minCoeff(), -1e-4 * res.P.norm());
+  }
+}
 TEST_F(DareRejects, MaxIterations) {
   expect_rejected(DareMethod::Iterative, a, b, q, r, s, Status::Success);  // sanity: converges
   DareSettings<double> st = with(DareMethod::Iterative);
@@ -519,7 +579,7 @@ TEST_F(DareRejects, ZeroWeightsGiveNotPositiveDefinite) {
   }
 }
 TEST_F(DareRejects, InvalidSettings) {
-  for (int field = 0; field < 6; ++field) {
+  for (int field = 0; field < 8; ++field) {
     DareSettings<double> st;
     switch (field) {
       case 0: st.tolerance = 0; break;
@@ -528,6 +588,8 @@ TEST_F(DareRejects, InvalidSettings) {
       case 3: st.max_iterations = 0; break;
       case 4: st.psd_tolerance = -1; break;
       case 5: st.accept_residual = 0; break;
+      case 6: st.max_residual = 0; break;
+      case 7: st.max_residual = nan; break;
     }
     EXPECT_EQ(st.validate(), Status::InvalidInput) << field;
     Solver solver;

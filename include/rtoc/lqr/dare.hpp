@@ -24,6 +24,7 @@
 /// | ordered real Schur T = U Ts U'          | `Eigen::RealSchur` + `schur_reorder`      |
 /// | P = X2 X1^-1 (first n Schur vectors)    | `lu_x1_` on X1', then transpose            |
 /// | K, residual, cond(R + B'PB)            | `finish()` with `chol_h_`                  |
+/// | rounding of the residual <= max(1, |P|) | `residual_certifies()`                    |
 /// | rho(A - BK)                            | `DareDenseWork::spectral_radius()`        |
 /// | PBH: rank[A - lambda I, B] < n, |lambda| >= 1 | `DareDenseWork::stabilizable()`    |
 ///
@@ -62,7 +63,9 @@
 /// Scaling: P is linear in (Q, S, R) jointly, so the data are divided by
 /// `sigma = max(max|Q|, max|S|, max|R|)` before solving and P is multiplied back; K
 /// is invariant. This makes all tolerances relative and handles cost weights of any
-/// magnitude (e.g. Q ~ 1e10). State/input balancing is not done.
+/// magnitude (e.g. Q ~ 1e10). State/input balancing is not done; a result whose
+/// residual cannot be evaluated to better than |P| (a state scaled so badly that A'PA
+/// and G'K cancel from ~|P| / eps) is NumericalFailure, see `residual_certifies()`.
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -138,6 +141,13 @@ struct DareSettings {
   /// Automatic: a Doubling result with relative residual above this triggers the
   /// Schur fallback (> 0). Default sqrt(eps) (1.5e-8 double).
   Scalar accept_residual = std::sqrt(kEps);
+  /// Every method: a result is a Success only if its residual, relative to
+  /// `max(||P||_F, largest weight entry)`, is at most
+  /// `max(max_residual, 10 x` the rounding bound of the residual's evaluation`)` (see
+  /// `DareSolver::residual_certifies`), > 0. Default eps^(1/4) (1.2e-4 double, 1.9e-2
+  /// float): a floor that only rejects results that are no solution (fuzz_dare: a
+  /// Doubling P 27 % off, residual 0.96, for A ~ 2e6 with B ~ 0.18).
+  Scalar max_residual = std::sqrt(std::sqrt(kEps));
   /// PBH test: a pivot of the row-pivoted Gram-Schmidt of `[A - lambda I, B]` below
   /// `rank_tolerance * max(1, ||[A B]||_F)` counts as uncontrollable, > 0. Default
   /// sqrt(eps). Only consulted after a failure.
@@ -151,9 +161,10 @@ struct DareSettings {
   Status validate() const noexcept {
     const bool good = tolerance > Scalar(0) && max_doubling_iterations >= 1 && max_iterations >= 1 &&
                       symmetry_tolerance >= Scalar(0) && psd_tolerance >= Scalar(0) &&
-                      accept_residual > Scalar(0) && rank_tolerance > Scalar(0) &&
+                      accept_residual > Scalar(0) && max_residual > Scalar(0) && rank_tolerance > Scalar(0) &&
                       std::isfinite(tolerance) && std::isfinite(symmetry_tolerance) &&
                       std::isfinite(psd_tolerance) && std::isfinite(accept_residual) &&
+                      std::isfinite(max_residual) &&
                       std::isfinite(rank_tolerance);
     return good ? Status::Success : Status::InvalidInput;
   }
@@ -434,6 +445,7 @@ class DareSolver {
     const Scalar pnorm = scale_ * frobenius(p_);
     residual_ = scale_ * frobenius(pn_) / std::max(Scalar(1), pnorm);
     if (!std::isfinite(residual_)) return Status::NumericalFailure;
+    if (!residual_certifies(a)) return Status::NumericalFailure;  // overwrites pn_, tmp_nn_
     rho_ = std::numeric_limits<Scalar>::quiet_NaN();
     if (settings_.verify_stability) {
       acl_ = a;
@@ -458,6 +470,40 @@ class DareSolver {
         return Status::NotStabilizable;
     }
     return Status::Success;
+  }
+
+  /// Whether the residual E = pn_ just computed vouches for p_. Evaluating
+  /// `E = Q - P + A'(PA) - G'K` (scaled data) errs by up to about
+  /// `delta = (2n + m) eps |E|abs`, `|E|abs = |Q| + |P| + |A|'|P||A| + |G|'|K|` (each
+  /// product a sum of n or m terms, Higham, Accuracy and Stability of Numerical
+  /// Algorithms, 2nd ed., Sec. 3.5); relative to `max(1, ||P||_F)` (1 = the largest
+  /// weight after scaling):
+  /// - `delta > 1`: no digit of P is checked. A badly scaled state (A with entries 1e150
+  ///   and 1e-300) lets A'PA and G'K cancel from ~1e300 to P ~ 1; Doubling returned an
+  ///   indefinite P with residual 0 there (fuzz_dare).
+  /// - `||E|| > max(max_residual, 10 delta)`: the residual is real, not rounding; P is no
+  ///   solution (Doubling's P 27 % off with residual 0.96, rounding 4e-3, fuzz_dare).
+  /// Either is not a Success. A P rounded from the exact one has `||E|| <~ 2 delta`.
+  /// Uses pn_ and tmp_nn_ as workspace (after the residual).
+  bool residual_certifies(const StateMat& a) noexcept {
+    const Scalar pscale = std::max(Scalar(1), frobenius(p_));
+    const Scalar res = frobenius(pn_) / pscale;
+    for (Index j = 0; j < n_; ++j)  // tmp_nn_ = |P||A|
+      for (Index i = 0; i < n_; ++i) {
+        Scalar acc(0);
+        for (Index l = 0; l < n_; ++l) acc += std::abs(p_.coeff(i, l)) * std::abs(a.coeff(l, j));
+        tmp_nn_(i, j) = acc;
+      }
+    for (Index j = 0; j < n_; ++j)  // pn_ = |Q| + |P| + |A|'|P||A| + |G|'|K|
+      for (Index i = 0; i < n_; ++i) {
+        Scalar acc = std::abs(q_.coeff(i, j)) + std::abs(p_.coeff(i, j));
+        for (Index l = 0; l < n_; ++l) acc += std::abs(a.coeff(l, i)) * tmp_nn_.coeff(l, j);
+        for (Index l = 0; l < m_; ++l) acc += std::abs(gm_.coeff(l, i)) * std::abs(k_.coeff(l, j));
+        pn_(i, j) = acc;
+      }
+    const Scalar rounding = Scalar(2 * n_ + m_) * eps() * frobenius(pn_) / pscale;
+    // false for NaN / Inf
+    return rounding <= Scalar(1) && res <= std::max(settings_.max_residual, Scalar(10) * rounding);
   }
 
   /// Status after a failed method: NotStabilizable when the PBH test
