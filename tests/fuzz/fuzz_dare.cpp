@@ -186,8 +186,19 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
   // K = A / B = -3.3e134).
   const double own = std::numeric_limits<double>::denorm_min() * double(n) * (1 + max_abs(ab) + max_abs(bb)) *
                      (1 + max_abs(k) * double(m));
-  const double sub = 8 * sigma * std::numeric_limits<double>::denorm_min() * (1 + max_abs(k) * double(m)) +
-                     std::numeric_limits<double>::min() + sub_p + own;
+  // The solver's own P A and P B (scaled data, before the product with B') carry an
+  // absolute underflow error up to n 2^-1074 per entry, which B' multiplies (seen:
+  // A = 3e-25, B = 2e122, Q = 6e-11, R = 1e290: P A = 1.8e-325 scaled -> 0, so K = 0
+  // against the exact 3.9e-203, |(R + B'PB)K - B'PA| = 3.9e87 unscaled).
+  // (sigma 2^-1074 first: 8 sigma overflows for weights near DBL_MAX; |B| |K| before the
+  // factor m: B = R = DBL_MIN give |K| = 6e307, m |K| = inf, and inf * 0 was NaN.)
+  const double sigma_dm = sigma * std::numeric_limits<double>::denorm_min();
+  const double scaled_pa =
+      2 * sigma_dm * double(n * n) * (max_abs(bb) + max_abs(bb) * max_abs(k) * double(m));
+  double sub = 8 * sigma_dm * (1 + max_abs(k) * double(m)) + std::numeric_limits<double>::min() + sub_p +
+               own + scaled_pa;
+  // An allowance that overflows (inf, or NaN from inf * 0 of a zero factor) bounds nothing.
+  if (std::isnan(sub)) sub = std::numeric_limits<double>::infinity();
   // Normwise, not entry by entry: a Cholesky solve is backward stable in norm, and an
   // entry of (R + B'PB)K - G whose own |H||K| + |G| is tiny (H with entries from 1e-3 down
   // to exact zeros, A with a 1e-203 coupling) still carries rounding at the scale of the
@@ -259,11 +270,12 @@ void check_success(const Data& d, const Result& res, const rtoc::DareSettings<do
     // reported one can be 0 where that rounding is far above eps (seen: A = 1.4e5 ones(2),
     // B = 1.4 ones(2), weights ~1e-8: A'PA and G'K ~ 6e12 cancel to P ~ 76, residual 0 by
     // the symmetry of the data, P off by 4e-4 (below eps |A|_2^2 |P| = 2.8e-3) from the exact one,
-    // lambda_min(P) = -4.1e-4). So res.residual + eal bounds the true residual.
-    const double ptol =
-        (1e-9 + 1e3 * (res.residual + (std::isfinite(eal) ? eal : 0.0)) * lyap) * lmax +
-        st.psd_tolerance * sigma * lyap + elim;
-    if (std::isfinite(lyap))
+    // lambda_min(P) = -4.1e-4). So res.residual + eal bounds the true residual; where eal
+    // overflows nothing bounds it and nothing is claimed (was taken as 0: a finding with
+    // A'PA ~ 1e308 and lambda_min(P) = -3.5e7 then looked like a bug of the check, while it
+    // was the solver's Success without a verifiable residual, now NumericalFailure).
+    const double ptol = (1e-9 + 1e3 * (res.residual + eal) * lyap) * lmax + st.psd_tolerance * sigma * lyap + elim;
+    if (std::isfinite(lyap) && std::isfinite(ptol))
       FUZZ_CHECK(lmin >= -ptol, "P not PSD: lambda_min = %.3e < -%.3e (residual %.3e, rho %.6f)", lmin, ptol,
                  res.residual, res.spectral_radius);
   }
