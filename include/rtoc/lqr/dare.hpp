@@ -445,7 +445,7 @@ class DareSolver {
     const Scalar pnorm = scale_ * frobenius(p_);
     residual_ = scale_ * frobenius(pn_) / std::max(Scalar(1), pnorm);
     if (!std::isfinite(residual_)) return Status::NumericalFailure;
-    if (!residual_certifies(a)) return Status::NumericalFailure;  // overwrites pn_, tmp_nn_
+    if (!residual_certifies(a)) return Status::NumericalFailure;  // overwrites pn_, tmp_nn_, w_, acl_
     rho_ = std::numeric_limits<Scalar>::quiet_NaN();
     if (settings_.verify_stability) {
       acl_ = a;
@@ -484,26 +484,37 @@ class DareSolver {
   /// - `||E|| > max(max_residual, 10 delta)`: the residual is real, not rounding; P is no
   ///   solution (Doubling's P 27 % off with residual 0.96, rounding 4e-3, fuzz_dare).
   /// Either is not a Success. A P rounded from the exact one has `||E|| <~ 2 delta`.
-  /// Uses pn_ and tmp_nn_ as workspace (after the residual).
-  bool residual_certifies(const StateMat& a) noexcept {
+  /// Uses pn_, tmp_nn_ (and w_, acl_ for run-time sizes) as workspace.
+  bool residual_certifies(const StateMat& a) {
     const Scalar pscale = std::max(Scalar(1), frobenius(p_));
     const Scalar res = frobenius(pn_) / pscale;
-    for (Index j = 0; j < n_; ++j)  // tmp_nn_ = |P||A|
-      for (Index i = 0; i < n_; ++i) {
-        Scalar acc(0);
-        for (Index l = 0; l < n_; ++l) acc += std::abs(p_.coeff(i, l)) * std::abs(a.coeff(l, j));
-        tmp_nn_(i, j) = acc;
-      }
-    for (Index j = 0; j < n_; ++j)  // pn_ = |Q| + |P| + |A|'|P||A| + |G|'|K|
-      for (Index i = 0; i < n_; ++i) {
-        Scalar acc = std::abs(q_.coeff(i, j)) + std::abs(p_.coeff(i, j));
-        for (Index l = 0; l < n_; ++l) acc += std::abs(a.coeff(l, i)) * tmp_nn_.coeff(l, j);
-        for (Index l = 0; l < m_; ++l) acc += std::abs(gm_.coeff(l, i)) * std::abs(k_.coeff(l, j));
-        pn_(i, j) = acc;
-      }
+    if constexpr (NX != Dynamic && NU != Dynamic) {  // vectorised, no temporaries
+      tmp_nn_.noalias() = p_.cwiseAbs().lazyProduct(a.cwiseAbs());
+      pn_ = q_.cwiseAbs() + p_.cwiseAbs();
+      pn_.noalias() += a.cwiseAbs().transpose().lazyProduct(tmp_nn_);
+      pn_.noalias() += gm_.cwiseAbs().transpose().lazyProduct(k_.cwiseAbs());
+    } else {
+      abs_products(a);
+    }
     const Scalar rounding = Scalar(2 * n_ + m_) * eps() * frobenius(pn_) / pscale;
     // false for NaN / Inf
     return rounding <= Scalar(1) && res <= std::max(settings_.max_residual, Scalar(10) * rounding);
+  }
+  // Run-time sizes: the same |E|abs with |P| and |A| copied into the free doubling and
+  // closed-loop buffers (w_, acl_; an Eigen product of cwiseAbs expressions may evaluate
+  // them into heap temporaries), |G|'|K| by loops.
+  void abs_products(const StateMat& a) {
+    w_ = p_.cwiseAbs();
+    acl_ = a.cwiseAbs();
+    mul(tmp_nn_, w_, acl_);
+    pn_ = q_.cwiseAbs() + w_;
+    mul_add(pn_, acl_.transpose(), tmp_nn_);
+    for (Index j = 0; j < n_; ++j)
+      for (Index i = 0; i < n_; ++i) {
+        Scalar acc(0);
+        for (Index l = 0; l < m_; ++l) acc += std::abs(gm_.coeff(l, i)) * std::abs(k_.coeff(l, j));
+        pn_(i, j) += acc;
+      }
   }
 
   /// Status after a failed method: NotStabilizable when the PBH test
