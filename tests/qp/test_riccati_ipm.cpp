@@ -482,6 +482,27 @@ Scalar1 integrator_chain(double terminal_lb) {
   return qp;
 }
 
+TEST(RiccatiIpmObjective, CrossTermThatOverflowsInOneOrderGivesTheFiniteCost) {
+  // fuzz_riccati_ipm finding: S = DBL_MAX with the fixed x0 = DBL_MIN. The cost's cross term
+  // u'S x0 = 4 u is finite, but S'u = DBL_MAX u overflows for |u| > 1, and the objective
+  // read off hx = Q x + S'u was +inf. Closed form (x1 = x0 + u, Q_N = 1, R = 1, r = -10,
+  // x0 ~ 0): d/du [4u + u^2/2 - 10u + u^2/2] = 0 gives u = 3, cost -9 (the DBL_MIN terms
+  // are below 1e-300). Tolerance 1e-7: the IPM's default 1e-8 relative stopping.
+  rtoc::OcpQp<double, 1, 1, 0, 1> qp;
+  qp[0].A(0, 0) = 1;
+  qp[0].B(0, 0) = 1;
+  qp[0].S(0, 0) = std::numeric_limits<double>::max();
+  qp[0].R(0, 0) = 1;
+  qp[0].r(0) = -10;
+  qp[1].Q(0, 0) = 1;
+  qp.x0(0) = std::numeric_limits<double>::min();
+  rtoc::RiccatiIpm<double, 1, 1, 0, 1> solver;
+  const auto& info = solver.solve(qp);
+  ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+  EXPECT_NEAR(solver.u(0)(0), 3.0, 1e-7);
+  EXPECT_NEAR(info.objective, -9.0, 1e-7);
+}
+
 TEST(RiccatiIpmInfeasible, UnreachableTerminalBoundIsReportedQuickly) {
   const Scalar1 qp = integrator_chain(5.0);
   rtoc::RiccatiIpm<double, 1, 1, 0, 3> solver;

@@ -1050,8 +1050,56 @@ class OcpQpIpm {
       const Work& w = work_[idx(k)];
       f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
       if (k < n_) f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
+      if (!std::isfinite(f)) return objective_by_terms(qp);
       if (w.nrows == 0) continue;
       // (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a slack beyond 1e154 would give 0 * inf.
+      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
+           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
+    }
+    return f;
+  }
+
+  /// The same cost term by term, for when the sum from hx, hu is not finite: both carry
+  /// the cross term, x'(S'u) in x'hx and u'(S x) in u'hu, and one order can overflow
+  /// where the other does not (fuzz_riccati_ipm: S = DBL_MAX, x0 = DBL_MIN, u = 2:
+  /// S'u = inf, S x = 4). Here the cross term is u'(S x), else x'(S'u); loops, no
+  /// temporaries (solve() allocates nothing).
+  Scalar objective_by_terms(const Qp& qp) const {
+    Scalar f = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const auto& s = qp[k];
+      const Iterate& z = iterate(k);
+      const Work& w = work_[idx(k)];
+      Scalar xqx = 0;
+      for (Index j = 0; j < nx_; ++j) {
+        Scalar col = 0;
+        for (Index i = 0; i < nx_; ++i) col += s.Q(i, j) * z.x(i);
+        xqx += col * z.x(j);
+      }
+      f += Scalar(0.5) * xqx + s.q.dot(z.x);
+      if (k < n_) {
+        Scalar usx = 0, xsu = 0, uru = 0;
+        for (Index i = 0; i < nu_; ++i) {
+          Scalar row = 0;
+          for (Index j = 0; j < nx_; ++j) row += s.S(i, j) * z.x(j);
+          usx += z.u(i) * row;
+        }
+        if (!std::isfinite(usx)) {
+          for (Index j = 0; j < nx_; ++j) {
+            Scalar col = 0;
+            for (Index i = 0; i < nu_; ++i) col += s.S(i, j) * z.u(i);
+            xsu += z.x(j) * col;
+          }
+          usx = xsu;
+        }
+        for (Index j = 0; j < nu_; ++j) {
+          Scalar col = 0;
+          for (Index i = 0; i < nu_; ++i) col += s.R(i, j) * z.u(i);
+          uru += col * z.u(j);
+        }
+        f += usx + Scalar(0.5) * uru + s.r.dot(z.u);
+      }
+      if (w.nrows == 0) continue;
       f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
            (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
     }
