@@ -1051,10 +1051,7 @@ class OcpQpIpm {
       f += Scalar(0.5) * z.x.dot(w.hx) + s.q.dot(z.x);
       if (k < n_) f += Scalar(0.5) * z.u.dot(w.hu) + s.r.dot(z.u);
       if (!std::isfinite(f)) return objective_by_terms(qp);
-      if (w.nrows == 0) continue;
-      // (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a slack beyond 1e154 would give 0 * inf.
-      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
-           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
+      f += penalty(s, z, w);
     }
     return f;
   }
@@ -1069,41 +1066,34 @@ class OcpQpIpm {
     for (Index k = 0; k <= n_; ++k) {
       const auto& s = qp[k];
       const Iterate& z = iterate(k);
-      const Work& w = work_[idx(k)];
-      Scalar xqx = 0;
-      for (Index j = 0; j < nx_; ++j) {
-        Scalar col = 0;
-        for (Index i = 0; i < nx_; ++i) col += s.Q(i, j) * z.x(i);
-        xqx += col * z.x(j);
-      }
-      f += Scalar(0.5) * xqx + s.q.dot(z.x);
+      f += Scalar(0.5) * bilinear(z.x, s.Q.transpose(), z.x) + s.q.dot(z.x);
       if (k < n_) {
-        Scalar usx = 0, xsu = 0, uru = 0;
-        for (Index i = 0; i < nu_; ++i) {
-          Scalar row = 0;
-          for (Index j = 0; j < nx_; ++j) row += s.S(i, j) * z.x(j);
-          usx += z.u(i) * row;
-        }
-        if (!std::isfinite(usx)) {
-          for (Index j = 0; j < nx_; ++j) {
-            Scalar col = 0;
-            for (Index i = 0; i < nu_; ++i) col += s.S(i, j) * z.u(i);
-            xsu += z.x(j) * col;
-          }
-          usx = xsu;
-        }
-        for (Index j = 0; j < nu_; ++j) {
-          Scalar col = 0;
-          for (Index i = 0; i < nu_; ++i) col += s.R(i, j) * z.u(i);
-          uru += col * z.u(j);
-        }
-        f += usx + Scalar(0.5) * uru + s.r.dot(z.u);
+        Scalar usx = bilinear(z.u, s.S, z.x);
+        if (!std::isfinite(usx)) usx = bilinear(z.x, s.S.transpose(), z.u);
+        f += usx + Scalar(0.5) * bilinear(z.u, s.R.transpose(), z.u) + s.r.dot(z.u);
       }
-      if (w.nrows == 0) continue;
-      f += (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
-           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
+      f += penalty(s, z, work_[idx(k)]);
     }
     return f;
+  }
+  /// l'(M r) as sum_i l_i (sum_j M_ij r_j), by loops (M may be a transposed view).
+  template <typename L, typename M, typename R>
+  static Scalar bilinear(const L& l, const M& m, const R& r) {
+    Scalar f = 0;
+    for (Index i = 0; i < l.size(); ++i) {
+      Scalar row = 0;
+      for (Index j = 0; j < r.size(); ++j) row += m.coeff(i, j) * r(j);
+      f += l(i) * row;
+    }
+    return f;
+  }
+  /// Soft-constraint cost of stage k: (Z s) s, not Z s^2: with Z = 0 (an L1-only side) a
+  /// slack beyond 1e154 would give 0 * inf.
+  template <typename S>
+  static Scalar penalty(const S& s, const Iterate& z, const Work& w) {
+    if (w.nrows == 0) return Scalar(0);
+    return (s.zl.cwiseProduct(z.s_l) + Scalar(0.5) * s.Zl.cwiseProduct(z.s_l).cwiseProduct(z.s_l)).dot(w.msl) +
+           (s.zu.cwiseProduct(z.s_u) + Scalar(0.5) * s.Zu.cwiseProduct(z.s_u).cwiseProduct(z.s_u)).dot(w.msu);
   }
 
   // n = max(n, |a|) with a NaN counting as +inf (see inf_norm).
