@@ -118,7 +118,7 @@ template <class Solver, class Problem>
 void run_solver(benchmark::State& st, Solver& solver, const Problem& qp, double flops) {
   std::vector<double> times;
   times.reserve(1 << 16);
-  int iterations = 0;
+  int iterations = 0, residual_passes = 0;
   bool ok = true;
   for (auto _ : st) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -127,12 +127,14 @@ void run_solver(benchmark::State& st, Solver& solver, const Problem& qp, double 
     benchmark::DoNotOptimize(&info);
     benchmark::ClobberMemory();
     iterations = info.iterations;
+    residual_passes = info.residual_passes;
     ok = ok && info.status == rtoc::Status::Success;
     if (times.size() < times.capacity()) times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
   }
   if (!ok) st.SkipWithError("solve did not succeed");
   std::sort(times.begin(), times.end());
   st.counters["ipm_iter"] = iterations;
+  st.counters["res_passes"] = residual_passes;
   st.counters["p99_us"] = times.empty() ? 0.0 : times[std::min(times.size() - 1, size_t(0.99 * double(times.size())))];
   st.counters["riccati_flops"] = flops;
 }

@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
+#include <utility>
 
 #include "rtoc/core/allocation_counter.hpp"
 #include "rtoc/qp/ocp_qp.hpp"
@@ -383,8 +385,8 @@ TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
       EXPECT_TRUE(((qp[k].ubu - ric.u(k) + ric.slack_upper(k).segment(nx, nu)).array() >= -1e-9).all());
     }
     if (std::getenv("RTOC_QP_VERBOSE"))
-      std::printf("trial %d it %d/%d diff %.2e m %ld mu %.1e %.1e st %.1e %.1e\n", trial, ir.iterations, id.iterations,
-                  max_diff_solvers(ric, dense), long(ir.inequality_count), ir.res_complementarity, id.res_complementarity, ir.res_stationarity, id.res_stationarity);
+      std::printf("trial %d it %d/%d passes %d/%d diff %.2e m %ld mu %.1e %.1e st %.1e %.1e\n", trial, ir.iterations,
+                  id.iterations, ir.residual_passes, id.residual_passes, max_diff_solvers(ric, dense), long(ir.inequality_count), ir.res_complementarity, id.res_complementarity, ir.res_stationarity, id.res_stationarity);
   }
 }
 
@@ -726,6 +728,92 @@ void cartpole_like(Qp& qp) {
   }
   qp.x0.setZero();
   qp.x0(1) = 0.3;
+}
+
+// KKT residuals of a solution, evaluated here from the accessors with plain Eigen products
+// (independent of the solver's passes): max |rx, ru| and max |rb| (file comment of
+// qp/ocp_qp_ipm.hpp; no general rows, no soft sides).
+template <class Qp, class Solver>
+std::pair<double, double> kkt_residuals(const Qp& qp, const Solver& s) {
+  double st = 0, eq = 0;
+  const Index nx = qp.nx(), nu = qp.nu(), n = qp.horizon();
+  for (Index k = 0; k <= n; ++k) {
+    const auto& d = qp[k];
+    VecX rx = d.Q * s.x(k) + d.q + (s.lam_upper(k) - s.lam_lower(k)).head(nx);
+    if (k > 0) rx -= s.pi(k - 1);
+    if (k < n) {
+      rx += d.S.transpose() * s.u(k) + d.A.transpose() * s.pi(k);
+      const VecX ru = d.R * s.u(k) + d.S * s.x(k) + d.r + d.B.transpose() * s.pi(k) +
+                      (s.lam_upper(k) - s.lam_lower(k)).segment(nx, nu);
+      st = std::max(st, ru.lpNorm<Eigen::Infinity>());
+      const VecX rb = d.A * s.x(k) + d.B * s.u(k) + d.b - s.x(k + 1);
+      eq = std::max(eq, rb.lpNorm<Eigen::Infinity>());
+    }
+    if (k > 0) st = std::max(st, rx.lpNorm<Eigen::Infinity>());
+  }
+  return {st, eq};
+}
+
+TEST(RiccatiIpmResiduals, CarriedAlongTheStepThenEvaluatedBeforeSuccess) {
+  // Between evaluations the stationarity and dynamics residuals are carried along the step,
+  // r <- (1 - a) r (qp/ocp_qp_ipm.hpp, "Residuals along the step"); Success rests on an
+  // evaluated pass. Reference: the residuals recomputed here from the solution.
+  rtoc::OcpQp<double, 4, 1, 0, 30> qp;
+  cartpole_like(qp);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> solver;
+  const auto& info = solver.solve(qp);
+  ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+  // At least one iteration without the product pass (else nothing was carried), and the
+  // pass before the first step plus the one that confirmed convergence.
+  EXPECT_GE(info.iterations, 4);
+  EXPECT_GE(info.residual_passes, 2);
+  EXPECT_LT(info.residual_passes, info.iterations);
+  const auto [st, eq] = kkt_residuals(qp, solver);
+  // The tolerance (1e-8 with q = r = 0, b = 0, |x0| < 1) holds for the recomputed values,
+  // and they equal the reported ones up to the rounding of the two evaluation orders:
+  // terms up to |Q x|, |pi| ~ 30 here, times a few eps, < 1e-13.
+  EXPECT_LE(st, 1e-8);
+  EXPECT_LE(eq, 1e-8);
+  EXPECT_NEAR(info.res_stationarity, st, 1e-13);
+  EXPECT_NEAR(info.res_equality, eq, 1e-13);
+}
+
+TEST(RiccatiIpmResiduals, RegularisedStepIsCarriedWithItsShift) {
+  // With reg_primal the backend solves with R + reg I, so a step of length a leaves
+  // ru <- (1 - a) ru - a reg du (not (1 - a) ru). Carried without the shift, the estimate
+  // claims convergence early: the evaluation then fails and the iteration goes on with
+  // more evaluated passes. The KKT point itself does not depend on reg (reference: the
+  // solve with reg = 0).
+  rtoc::OcpQp<double, 4, 1, 0, 30> qp;
+  cartpole_like(qp);
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> plain;
+  ASSERT_EQ(plain.solve(qp).status, Status::Success);
+  rtoc::OcpQpIpmSettings<double> st;
+  st.reg_primal = 1e-2;
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> reg(st);
+  const auto& info = reg.solve(qp);
+  ASSERT_EQ(info.status, Status::Success) << rtoc::to_string(info.status);
+  EXPECT_LE(info.residual_passes, plain.info().residual_passes + 1) << "iterations " << info.iterations;
+  const auto [s, e] = kkt_residuals(qp, reg);
+  EXPECT_LE(s, 1e-8);
+  EXPECT_LE(e, 1e-8);
+  // Both against the solve at tolerance 1e-12 (reg = 0): a stop at mu <= 1e-8 leaves the
+  // iterate O(mu / t) from the KKT point on nearly weakly active rows (here the cart
+  // position bound): measured 3.2e-6 (reg = 0) and 3.7e-7 (reg = 1e-2).
+  rtoc::OcpQpIpmSettings<double> tight_st;
+  tight_st.tol_stationarity = tight_st.tol_equality = tight_st.tol_inequality = tight_st.tol_complementarity = 1e-12;
+  rtoc::RiccatiIpm<double, 4, 1, 0, 30> ref(tight_st);
+  ASSERT_EQ(ref.solve(qp).status, Status::Success);
+  double dr = 0, dp = 0;
+  for (Index k = 0; k < 30; ++k) {
+    dr = std::max(dr, (reg.u(k) - ref.u(k)).lpNorm<Eigen::Infinity>());
+    dp = std::max(dp, (plain.u(k) - ref.u(k)).lpNorm<Eigen::Infinity>());
+  }
+  EXPECT_LE(dr, 1e-5);
+  EXPECT_LE(dp, 1e-5);
+  if (std::getenv("RTOC_QP_VERBOSE"))
+    std::printf("reg: it %d passes %d (plain %d / %d) du %.2e plain %.2e\n", info.iterations, info.residual_passes,
+                plain.info().iterations, plain.info().residual_passes, dr, dp);
 }
 
 TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {

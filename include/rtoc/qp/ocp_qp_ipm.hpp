@@ -41,12 +41,36 @@
 /// the step-to-boundary ratio run as soon as the forward sweep has the stage's step
 /// (recover; the corrector reads the affine direction in place, the predictor sums the
 /// affine mu as a quadratic in the step); one pass of update and residuals (the residuals
-/// also give W and the backend's wx, wu, wg of the next factorisation). Every elementwise
-/// loop runs over the rows with a finite side only
+/// also give W and the backend's wx, wu, wg of the next factorisation), in which only the
+/// row residuals are evaluated (below). Every elementwise loop runs over the rows with a finite side only
 /// (`Work::rows`, listed by setup()); the other rows keep placeholders no pass reads.
 /// Without inequalities an iteration is the factorisation (at most once per solve) and one
 /// solve whose forward sweep also updates the iterate (full step) and evaluates the
 /// residuals (plain_step).
+///
+/// Residuals along the step: with one step length a for primal and dual variables and
+/// linear constraints, the Newton equations make the new stationarity and dynamics
+/// residuals (1 - a) r, up to the error of the backend's solve (and, with reg_primal, the
+/// shift it solved with: ru <- (1 - a) ru - a reg du). The update pass therefore carries
+/// rx, ru, rb along the step and evaluates only what is elementwise (rq, rs, mu, W); the
+/// pass with the matrix products (stage_products: Q x, S'u, A'pi, B'pi, R u, S x, A x,
+/// B u; most of a residual pass) runs before the first step and whenever a decision rests
+/// on the residuals: before Success (the carried values met the tolerances), at the
+/// iteration limit, on a non-finite value, for the infeasibility test after a step
+/// shorter than 1/2 with a positive certificate (an infeasible problem cannot take long
+/// steps for long: each one shrinks its primal residuals, which stay above the distance to
+/// feasibility, by 1 - a), and once the rounding of the carried values may matter: a
+/// backward-stable solve leaves a residual of about n eps |K| |dz|, with the barrier
+/// entries W of K (up to 1e12 near convergence) dominating, so each carried step adds
+/// 10 (nx + nu + ng) eps a max(W |dv|) to a bound that may reach a tenth of the
+/// stationarity or equality tolerance before the residuals are evaluated again. Measured
+/// (bench_qp): the cart-pole and quadrotor QPs evaluate twice in 6 iterations instead of 7
+/// times, every boxed QP of the scaling series twice; at the tolerances 1e-11 / 1e-13 of the
+/// random-problem tests 3 to 12 of 10 to 14 iterations are evaluated, and the iteration
+/// counts equal those of evaluating every time but in one case of twelve (one more). Without
+/// the bound, the carried values of one of those problems had drifted to ~4e-10 by the time
+/// they met the tolerance, and its dense-KKT solve ended in NotPositiveDefinite.
+/// `Info::residual_passes` counts the evaluations.
 ///
 /// Termination on scaled residuals (all infinity norms):
 /// `|rx, ru, rs| <= max(tol_stationarity * max(1, |q, r, z|), 8 eps T)`, where the
@@ -133,6 +157,8 @@ struct OcpQpIpmInfo {
   Status status = Status::InvalidInput;  ///< outcome (see docs/qp.md for what to do about each)
   int iterations = 0;                    ///< Newton iterations performed
   int factorizations = 0;                ///< backend factorisations (= iterations unless reused, see resolve())
+  int residual_passes = 0;               ///< residual evaluations with the matrix products (the other
+                                         ///< iterations carry rx, ru, rb along the step, see qp/ocp_qp_ipm.hpp)
   Scalar res_stationarity = 0;           ///< |rx, ru, rs|_inf at the last iterate
   Scalar res_equality = 0;               ///< |rb|_inf
   Scalar res_inequality = 0;             ///< |rq|_inf
@@ -383,10 +409,20 @@ class OcpQpIpm {
       start_plain(qp);
     } else {
       initialise(qp);
-      mu = residuals(qp);
+      mu = evaluate(qp);
     }
     for (int iter = 0;; ++iter) {
       if (!(plain && iter == 0)) {
+        // Residuals carried along the step (update_and_estimate) are replaced by evaluated
+        // ones before any decision rests on them: when they meet the tolerances, at the
+        // iteration limit, when they are not finite, and for the infeasibility test after a
+        // short step (file comment, "Residuals along the step").
+        if (estimated_ && (converged() || iter >= settings_.max_iterations || !std::isfinite(mu) ||
+                           step_error_ > Scalar(0.1) * std::min(settings_.tol_stationarity * scale_stat_,
+                                                                settings_.tol_equality * scale_eq_) ||
+                           !std::isfinite(info_.res_stationarity) || !std::isfinite(info_.res_equality) ||
+                           (info_.step_primal < kFarkasStep && certificate(qp) > 0)))
+          mu = evaluate(qp);
         if (!std::isfinite(mu) || !std::isfinite(info_.res_stationarity) ||
             !std::isfinite(info_.res_equality) || !std::isfinite(info_.res_inequality)) {
           info_.status = Status::NumericalFailure;
@@ -399,7 +435,7 @@ class OcpQpIpm {
           info_.status = Status::Success;
           return info_;
         }
-        if (m_ > 0 && infeasible(qp)) {
+        if (m_ > 0 && !estimated_ && infeasible(qp)) {
           info_.status = Status::Infeasible;
           return info_;
         }
@@ -416,6 +452,7 @@ class OcpQpIpm {
         const Status fs = backend_.factorize(qp, work_, qp.x0_fixed, settings_.reg_primal);
         ++info_.factorizations;
         if (fs != Status::Success) {
+          if (estimated_) evaluate(qp);
           info_.status = fs;
           return info_;
         }
@@ -445,11 +482,12 @@ class OcpQpIpm {
         // mu far below what termination needs only inflates W = lam/t and the round-off.
         const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
         alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
-        mu = update_and_residuals(qp, alpha);
+        mu = update_and_estimate(qp, alpha);
       }
       info_.step_primal = info_.step_dual = alpha;
       if (alpha < settings_.min_step) {
         if (++small_steps >= settings_.max_small_steps) {
+          if (estimated_) evaluate(qp);
           info_.status = Status::MinStepReached;
           return info_;
         }
@@ -677,24 +715,50 @@ class OcpQpIpm {
 
   /// All residuals, their norms in info_, the barrier Hessian handed to the backend
   /// (W, Ws, wx, wu, wg: they depend on the iterate only) and mu (returned).
-  Scalar residuals(const Qp& qp) {
+  Scalar evaluate(const Qp& qp) {
     ResidualSums r;
     rvec_.reset();
-    for (Index k = 0; k <= n_; ++k) stage_residuals(qp, k, r);
-    return finish_residuals(r);
+    for (Index k = 0; k <= n_; ++k) {
+      stage_rows(qp, k, r);
+      stage_products(qp, k);
+    }
+    estimated_ = false;
+    step_error_ = 0;
+    ++info_.residual_passes;
+    return finish_residuals(r, true);
   }
 
-  /// update(a) followed by residuals() in one pass: stage k's residuals need x_{k+1} and
-  /// pi_{k-1} of the new iterate, so stage k + 1 is updated before stage k is evaluated.
-  Scalar update_and_residuals(const Qp& qp, Scalar a) {
+  /// z <- z + a dz, then the residuals at the new iterate (file comment, "Residuals along
+  /// the step"): the row residuals, complementarity and W evaluated (stage_rows, elementwise),
+  /// the stationarity and dynamics residuals carried along the step, rx <- (1 - a) rx,
+  /// ru <- (1 - a) ru - a reg du, rb <- (1 - a) rb, which is what the Newton equations
+  /// make of them: no matrix product.
+  RTOC_FLATTEN Scalar update_and_estimate(const Qp& qp, Scalar a) {
     ResidualSums r;
-    rvec_.reset();
-    update_stage(0, a);
+    ResidualVectors& rv = rvec_;
+    rv.reset();
+    const Scalar c = Scalar(1) - a, ar = a * settings_.reg_primal;
     for (Index k = 0; k <= n_; ++k) {
-      if (k < n_) update_stage(k + 1, a);
-      stage_residuals(qp, k, r);
+      update_stage(k, a);
+      stage_rows(qp, k, r);
+      Work& w = work_[idx(k)];
+      if (k < n_) {
+        w.ru = c * w.ru - ar * w.du;
+        w.rb *= c;
+        rv.ru = rv.ru.cwiseMax(w.ru.cwiseAbs());
+        rv.rb = rv.rb.cwiseMax(w.rb.cwiseAbs());
+        rv.fu += Scalar(0) * w.ru;
+        rv.fx += Scalar(0) * w.rb;
+      }
+      w.rx *= c;
+      if (k > 0 || !qp.x0_fixed) {
+        rv.rx = rv.rx.cwiseMax(w.rx.cwiseAbs());
+        rv.fx += Scalar(0) * w.rx;
+      }
     }
-    return finish_residuals(r);
+    estimated_ = true;
+    step_error_ += a * Scalar(10 * (nx_ + nu_ + ng_)) * std::numeric_limits<Scalar>::epsilon() * wdv_;
+    return finish_residuals(r, false);
   }
 
   /// Newton step of a problem without inequalities, taken in full, with the update and the
@@ -712,10 +776,14 @@ class OcpQpIpm {
           if (k > 0) stage_residuals(qp, k - 1, r);
           if (k == n_) stage_residuals(qp, n_, r);
         });
-    return finish_residuals(r);
+    estimated_ = false;
+    ++info_.residual_passes;
+    return finish_residuals(r, true);
   }
 
-  RTOC_FLATTEN Scalar finish_residuals(const ResidualSums& r) {
+  /// Norms of a pass into info_ and mu (returned); `evaluated`: the pass evaluated the
+  /// stationarity terms, which set the rounding floor (an estimate keeps the last floor).
+  RTOC_FLATTEN Scalar finish_residuals(const ResidualSums& r, bool evaluated) {
     const ResidualVectors& v = rvec_;
     const auto vmax = [](const auto& x) { return x.size() > 0 ? Scalar(x.maxCoeff()) : Scalar(0); };
     const auto vsum = [](const auto& x) { return x.size() > 0 ? Scalar(x.sum()) : Scalar(0); };
@@ -724,7 +792,8 @@ class OcpQpIpm {
     const Scalar terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
     info_.res_stationarity = finite ? std::max({r.rs, vmax(v.rx), vmax(v.ru)}) : inf;
     // A non-finite term leaves no floor (the residual test then decides alone).
-    stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
+    if (evaluated)
+      stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
     info_.res_equality = finite ? vmax(v.rb) : inf;
     info_.res_inequality = r.ri;
     const Scalar mu = m_ > 0 ? r.comp / Scalar(m_) : Scalar(0);
@@ -733,16 +802,21 @@ class OcpQpIpm {
   }
 
   /// Residuals of stage k (reads x_{k+1} and pi_{k-1}), accumulated into `acc`.
-  RTOC_FLATTEN void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
+  void stage_residuals(const Qp& qp, Index k, ResidualSums& acc) {
+    stage_rows(qp, k, acc);
+    stage_products(qp, k);
+  }
+
+  /// Row part of stage k's residuals: rq, rs, complementarity, W and the backend's wx,
+  /// wu, wg, and the multipliers' floor term (elementwise over the listed rows).
+  RTOC_FLATTEN void stage_rows(const Qp& qp, Index k, ResidualSums& acc) {
     Scalar& rs = acc.rs;
-    ResidualVectors& rv = rvec_;
     Scalar& ri = acc.ri;
     Scalar& comp = acc.comp;
     Scalar& terms = acc.terms;
     const auto& s = qp[k];
     const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
-    const bool term = (k == n_);
     if (w.nrows > 0) row_values(qp, k, z, w.v);
     // Inequality residuals, complementarity and barrier Hessian of the listed rows only
     // (rows without a finite side hold placeholders that no pass reads).
@@ -790,19 +864,37 @@ class OcpQpIpm {
     // |lam_u|), times the row entries (gmax = max(1, |C|, |D|), from setup()); on an
     // equality row (lb = ub) both sides grow like mu / t while their difference stays bounded.
     acc_abs(terms, w.gmax * lam_max);
-    // Constraint part of stationarity: c = E'pi - G'(lam_l - lam_u); hx, hu get Q x + S'u
-    // and R u + S x (read by objective() on convergence), then the Newton right-hand side
-    // in newton_direction().
+  }
+
+  /// cx = E'pi - G_x'(lam_l - lam_u) of stage k (x part of stationarity's constraint
+  /// terms; leaves lam_u - lam_l of the general rows in the scratch vg).
+  void constraint_x(const Qp& qp, Index k) {
+    const auto& s = qp[k];
+    const Iterate& z = iterate(k);
+    Work& w = work_[idx(k)];
     // Net row multiplier lam_u - lam_l (0 on unlisted rows), read from the iterate.
     w.cx = z.lam_u.head(nx_) - z.lam_l.head(nx_);
     if constexpr (NG != 0) {
-      w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);  // scratch
+      w.vg = z.lam_u.tail(ng_) - z.lam_l.tail(ng_);
       w.cx.noalias() += s.C.transpose() * w.vg;
     }
     if (k > 0) w.cx -= iterate(k - 1).pi;
+    if (k < n_) kernels::matvec<true>(w.cx, w.at, z.pi);
+  }
+
+  /// Product part of stage k's residuals: rx, ru, rb and their terms for the rounding
+  /// floor. Constraint part of stationarity c = E'pi - G'(lam_l - lam_u) in cx, cu (read
+  /// by infeasible()); hx, hu get Q x + S'u and R u + S x (read by objective() on
+  /// convergence), then the Newton right-hand side in newton_direction().
+  RTOC_FLATTEN void stage_products(const Qp& qp, Index k) {
+    ResidualVectors& rv = rvec_;
+    const auto& s = qp[k];
+    const Iterate& z = iterate(k);
+    Work& w = work_[idx(k)];
+    const bool term = (k == n_);
+    constraint_x(qp, k);
     kernels::matvec<false>(w.hx, s.Q, z.x);
     if (!term) {
-      kernels::matvec<true>(w.cx, w.at, z.pi);
       mul_add(w.hx, s.S.transpose(), z.u);
       w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
       if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
@@ -841,36 +933,48 @@ class OcpQpIpm {
            info_.res_complementarity <= settings_.tol_complementarity * scale_stat_;
   }
 
-  /// Farkas test of the file comment on the current dual iterate.
-  RTOC_FLATTEN bool infeasible(const Qp& qp) const {
-    Scalar cert = 0, h = 0;
+  /// Farkas certificate of the file comment on the current dual iterate,
+  /// cert = sum lam_l lb - lam_u ub + sum pi_k' b_k (+ x0' c_0 with x0 fixed; c_0, the cx
+  /// of stage 0, is evaluated here, so the certificate does not depend on whether the last
+  /// residuals were evaluated or carried along the step).
+  RTOC_FLATTEN Scalar certificate(const Qp& qp) {
+    Scalar cert = 0;
     for (Index k = 0; k <= n_; ++k) {
-      const auto& s = qp[k];
       const Iterate& z = iterate(k);
       const Work& w = work_[idx(k)];
       for (Index j = 0; j < w.nrows; ++j) {
         const Index i = w.rows(j);
-        if (w.ml(i) > 0) {
-          cert += w.lb(i) * z.lam_l(i);
-          if (w.msl(i) > 0) acc_abs(h, z.lam_l(i) + z.ls_l(i));
-        }
-        if (w.mu(i) > 0) {
-          cert -= w.ub(i) * z.lam_u(i);
-          if (w.msu(i) > 0) acc_abs(h, z.lam_u(i) + z.ls_u(i));
-        }
+        if (w.ml(i) > 0) cert += w.lb(i) * z.lam_l(i);
+        if (w.mu(i) > 0) cert -= w.ub(i) * z.lam_u(i);
       }
-      if (k < n_) {
-        cert += s.b.dot(z.pi);
-        h = std::max(h, inf_norm(w.cu));
-      }
-      if (k == 0 && qp.x0_fixed) {
-        // x_0 = x0 is data: its column contributes x0' c_0 to the certificate.
-        cert += qp.x0.dot(w.cx);
-      } else {
-        h = std::max(h, inf_norm(w.cx));
-      }
+      if (k < n_) cert += qp[k].b.dot(z.pi);
     }
-    return cert > 0 && h * std::max(scale_eq_, scale_ineq_) <= settings_.tol_infeasibility * cert;
+    if (qp.x0_fixed) {
+      // x_0 = x0 is data: its column contributes x0' c_0 to the certificate.
+      constraint_x(qp, 0);
+      cert += qp.x0.dot(work_[0].cx);
+    }
+    return cert;
+  }
+
+  /// Farkas test of the file comment on the current dual iterate (reads the cx, cu of
+  /// evaluated residuals).
+  RTOC_FLATTEN bool infeasible(const Qp& qp) {
+    const Scalar cert = certificate(qp);
+    if (!(cert > 0)) return false;
+    Scalar h = 0;
+    for (Index k = 0; k <= n_; ++k) {
+      const Iterate& z = iterate(k);
+      const Work& w = work_[idx(k)];
+      for (Index j = 0; j < w.nrows; ++j) {
+        const Index i = w.rows(j);
+        if (w.ml(i) > 0 && w.msl(i) > 0) acc_abs(h, z.lam_l(i) + z.ls_l(i));
+        if (w.mu(i) > 0 && w.msu(i) > 0) acc_abs(h, z.lam_u(i) + z.ls_u(i));
+      }
+      if (k < n_) h = std::max(h, inf_norm(w.cu));
+      if (k > 0 || !qp.x0_fixed) h = std::max(h, inf_norm(w.cx));
+    }
+    return h * std::max(scale_eq_, scale_ineq_) <= settings_.tol_infeasibility * cert;
   }
 
   /// Newton direction for the complementarity targets rc (predictor: rc = t lam;
@@ -884,6 +988,7 @@ class OcpQpIpm {
   Scalar newton_direction(const Qp& qp, bool corrector, Scalar smu) {
     Scalar a = 1;
     aff_c1_ = aff_c2_ = 0;
+    wdv_ = 0;
     detail::staged_solve(
         backend_, qp, work_, qp.x0_fixed, [&](Index k) { newton_rhs(qp, k, corrector, smu); },
         [&](Index k) { recover(qp, k, !corrector, a); });
@@ -956,11 +1061,13 @@ class OcpQpIpm {
       w.vg.noalias() = s.C * w.dx;
       if (k < n_) w.vg.noalias() += s.D * w.du;
     }
-    Scalar c1 = 0, c2 = 0;
+    Scalar c1 = 0, c2 = 0, wdv = 0;
     for (Index j = 0; j < w.nrows; ++j) {
       const Index i = w.rows(j);
       const Scalar dv = row_entry(i, w.dx, w.du, w.vg);
+      Scalar wi = 0;
       if (w.ml(i) > 0) {
+        wi = w.wl(i);
         Scalar ds = 0;
         if (w.msl(i) > 0) {
           ds = -(w.wl(i) * dv + w.rhol(i)) / w.wsl(i);
@@ -979,6 +1086,7 @@ class OcpQpIpm {
         c2 += w.dt_l(i) * w.dlam_l(i);
       }
       if (w.mu(i) > 0) {
+        wi = std::max(wi, w.wuu(i));
         Scalar ds = 0;
         if (w.msu(i) > 0) {
           ds = -(-w.wuu(i) * dv + w.rhou(i)) / w.wsu(i);
@@ -996,10 +1104,13 @@ class OcpQpIpm {
         c1 += z.t_u(i) * w.dlam_u(i) + z.lam_u(i) * w.dt_u(i);
         c2 += w.dt_u(i) * w.dlam_u(i);
       }
+      wdv = std::max(wdv, wi * std::abs(dv));
     }
     if (affine) {
       aff_c1_ += c1;
       aff_c2_ += c2;
+    } else {
+      wdv_ = std::max(wdv_, wdv);
     }
   }
 
@@ -1128,7 +1239,12 @@ class OcpQpIpm {
   Index n_, nx_, nu_, ng_;
   Index m_ = 0;
   Scalar scale_stat_ = 1, scale_eq_ = 1, scale_ineq_ = 1;
-  Scalar stat_floor_ = 0;  // 8 eps T of the last residuals() (file comment)
+  // The infeasibility test runs after steps shorter than this (file comment).
+  static constexpr Scalar kFarkasStep = Scalar(0.5);
+  Scalar wdv_ = 0;         // max W |dv| over the rows of the last corrector (recover)
+  Scalar step_error_ = 0;  // rounding bound of the residuals carried since the last evaluation
+  Scalar stat_floor_ = 0;  // 8 eps T of the last evaluated residuals (file comment)
+  bool estimated_ = false; // rx, ru, rb (and their norms in info_) carried along the step
   Scalar aff_c1_ = 0, aff_c2_ = 0;  // affine-mu sums of the last predictor (newton_direction)
   bool plain_factor_ = false;       // the backend holds a factorisation without barrier terms
   bool plain_x0_fixed_ = true;      // ... made with this x0 mode
