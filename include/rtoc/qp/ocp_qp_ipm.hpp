@@ -52,7 +52,9 @@
 /// linear constraints, the Newton equations make the new stationarity and dynamics
 /// residuals (1 - a) r, up to the error of the backend's solve (and, with reg_primal, the
 /// shift it solved with: ru <- (1 - a) ru - a reg du). The update pass therefore carries
-/// rx, ru, rb along the step and evaluates only what is elementwise (rq, rs, mu, W); the
+/// rx, ru, rb along the step (without the shift as a factor pending on the vectors, which
+/// the next predictor's newton_rhs applies, and on their norms) and evaluates only what is
+/// elementwise (rq, rs, mu, W); the
 /// pass with the matrix products (stage_products: Q x, S'u, A'pi, B'pi, R u, S x, A x,
 /// B u; most of a residual pass) runs before the first step and whenever a decision rests
 /// on the residuals: before Success (the carried values met the tolerances), at the
@@ -724,8 +726,9 @@ class OcpQpIpm {
     }
     estimated_ = false;
     step_error_ = 0;
+    carry_ = 1;
     ++info_.residual_passes;
-    return finish_residuals(r, true);
+    return finish_residuals(r, true, true);
   }
 
   /// z <- z + a dz, then the residuals at the new iterate (file comment, "Residuals along
@@ -735,30 +738,51 @@ class OcpQpIpm {
   /// make of them: no matrix product.
   RTOC_FLATTEN Scalar update_and_estimate(const Qp& qp, Scalar a) {
     ResidualSums r;
+    const Scalar c = Scalar(1) - a, ar = a * settings_.reg_primal;
+    if (ar == Scalar(0)) {
+      // Without the shift the carried residuals are the last ones times a scalar: the
+      // factor is applied to their norms here and to the vectors by the next predictor's
+      // newton_rhs (pending in carry_), so this pass touches the rows only.
+      carry_ *= c;
+      carried_st_ *= c;
+      carried_eq_ *= c;
+      for (Index k = 0; k <= n_; ++k) {
+        update_stage(k, a);
+        stage_rows(qp, k, r);
+      }
+      return finish_carried(r, a, false);
+    }
     ResidualVectors& rv = rvec_;
     rv.reset();
-    const Scalar c = Scalar(1) - a, ar = a * settings_.reg_primal;
+    const Scalar cc = carry_ * c;
+    carry_ = 1;
     for (Index k = 0; k <= n_; ++k) {
       update_stage(k, a);
       stage_rows(qp, k, r);
       Work& w = work_[idx(k)];
       if (k < n_) {
-        w.ru = c * w.ru - ar * w.du;
-        w.rb *= c;
+        w.ru = cc * w.ru - ar * w.du;
+        w.rb *= cc;
         rv.ru = rv.ru.cwiseMax(w.ru.cwiseAbs());
         rv.rb = rv.rb.cwiseMax(w.rb.cwiseAbs());
         rv.fu += Scalar(0) * w.ru;
         rv.fx += Scalar(0) * w.rb;
       }
-      w.rx *= c;
+      w.rx *= cc;
       if (k > 0 || !qp.x0_fixed) {
         rv.rx = rv.rx.cwiseMax(w.rx.cwiseAbs());
         rv.fx += Scalar(0) * w.rx;
       }
     }
+    return finish_carried(r, a, true);
+  }
+
+  /// Norms of a pass that carried rx, ru, rb (from rvec_ when `vectors`, else the carried
+  /// norms), and the rounding bound of the carried values (file comment).
+  Scalar finish_carried(const ResidualSums& r, Scalar a, bool vectors) {
     estimated_ = true;
     step_error_ += a * Scalar(10 * (nx_ + nu_ + ng_)) * std::numeric_limits<Scalar>::epsilon() * wdv_;
-    return finish_residuals(r, false);
+    return finish_residuals(r, vectors, false);
   }
 
   /// Newton step of a problem without inequalities, taken in full, with the update and the
@@ -777,24 +801,31 @@ class OcpQpIpm {
           if (k == n_) stage_residuals(qp, n_, r);
         });
     estimated_ = false;
+    carry_ = 1;
     ++info_.residual_passes;
-    return finish_residuals(r, true);
+    return finish_residuals(r, true, true);
   }
 
-  /// Norms of a pass into info_ and mu (returned); `evaluated`: the pass evaluated the
-  /// stationarity terms, which set the rounding floor (an estimate keeps the last floor).
-  RTOC_FLATTEN Scalar finish_residuals(const ResidualSums& r, bool evaluated) {
+  /// Norms of a pass into info_ and mu (returned). `vectors`: rx, ru, rb of the pass are in
+  /// rvec_ (else the carried norms stand); `evaluated`: the pass evaluated the stationarity
+  /// terms, which set the rounding floor (carried values keep the last floor).
+  RTOC_FLATTEN Scalar finish_residuals(const ResidualSums& r, bool vectors, bool evaluated) {
     const ResidualVectors& v = rvec_;
     const auto vmax = [](const auto& x) { return x.size() > 0 ? Scalar(x.maxCoeff()) : Scalar(0); };
     const auto vsum = [](const auto& x) { return x.size() > 0 ? Scalar(x.sum()) : Scalar(0); };
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
-    const bool finite = vsum(v.fx) + vsum(v.fu) == Scalar(0);
-    const Scalar terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
-    info_.res_stationarity = finite ? std::max({r.rs, vmax(v.rx), vmax(v.ru)}) : inf;
-    // A non-finite term leaves no floor (the residual test then decides alone).
-    if (evaluated)
-      stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
-    info_.res_equality = finite ? vmax(v.rb) : inf;
+    if (vectors) {
+      const bool finite = vsum(v.fx) + vsum(v.fu) == Scalar(0);
+      carried_st_ = finite ? std::max(vmax(v.rx), vmax(v.ru)) : inf;
+      carried_eq_ = finite ? vmax(v.rb) : inf;
+      if (evaluated) {
+        // A non-finite term leaves no floor (the residual test then decides alone).
+        const Scalar terms = finite ? std::max({r.terms, vmax(v.tx), vmax(v.tu)}) : inf;
+        stat_floor_ = std::isfinite(terms) ? Scalar(8) * std::numeric_limits<Scalar>::epsilon() * terms : Scalar(0);
+      }
+    }
+    info_.res_stationarity = std::isnan(r.rs) ? inf : std::max(r.rs, carried_st_);
+    info_.res_equality = carried_eq_;
     info_.res_inequality = r.ri;
     const Scalar mu = m_ > 0 ? r.comp / Scalar(m_) : Scalar(0);
     info_.res_complementarity = mu;
@@ -992,6 +1023,7 @@ class OcpQpIpm {
     detail::staged_solve(
         backend_, qp, work_, qp.x0_fixed, [&](Index k) { newton_rhs(qp, k, corrector, smu); },
         [&](Index k) { recover(qp, k, !corrector, a); });
+    if (!corrector) carry_ = 1;
     return a;
   }
 
@@ -1002,6 +1034,15 @@ class OcpQpIpm {
     Work& w = work_[idx(k)];
     // geff_l - geff_u added entry by entry to hx = rx, hu = ru and the general-row
     // scratch hg (row_entry), then hg mapped through C', D'.
+    if (!corrector && carry_ != Scalar(1)) {
+      // The factor pending on the carried residuals (update_and_estimate), applied once:
+      // by the predictor, before the backend reads stage k's rb.
+      w.rx *= carry_;
+      if (k < n_) {
+        w.ru *= carry_;
+        w.rb *= carry_;
+      }
+    }
     w.hx = w.rx;
     if (k < n_) w.hu = w.ru; else w.hu.setZero();
     w.hg.setZero();
@@ -1242,6 +1283,8 @@ class OcpQpIpm {
   // The infeasibility test runs after steps shorter than this (file comment).
   static constexpr Scalar kFarkasStep = Scalar(0.5);
   Scalar wdv_ = 0;         // max W |dv| over the rows of the last corrector (recover)
+  Scalar carry_ = 1;       // factor pending on the vectors rx, ru, rb (update_and_estimate)
+  Scalar carried_st_ = 0, carried_eq_ = 0;  // max |rx, ru| and max |rb| as carried
   Scalar step_error_ = 0;  // rounding bound of the residuals carried since the last evaluation
   Scalar stat_floor_ = 0;  // 8 eps T of the last evaluated residuals (file comment)
   bool estimated_ = false; // rx, ru, rb (and their norms in info_) carried along the step
