@@ -848,7 +848,14 @@ class OcpQpIpm {
     const auto& s = qp[k];
     const Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
-    if (w.nrows > 0) row_values(qp, k, z, w.v);
+    // Row values v = [x; u; C x + D u] read entry by entry from x, u and (general rows) the
+    // scratch vg: a copy of x, u into a row vector would be read back entry by entry.
+    if constexpr (NG != 0) {
+      if (w.nrows > 0) {
+        w.vg.noalias() = s.C * z.x;
+        if (k < n_) w.vg.noalias() += s.D * z.u;
+      }
+    }
     // Inequality residuals, complementarity and barrier Hessian of the listed rows only
     // (rows without a finite side hold placeholders that no pass reads).
     Scalar lam_max = 0;
@@ -862,7 +869,7 @@ class OcpQpIpm {
       const Index i = w.rows(j);
       Scalar el = 0, eu = 0;
       if (w.ml(i) > 0) {
-        w.rql(i) = w.v(i) - w.lb(i) + z.s_l(i) - z.t_l(i);
+        w.rql(i) = row_value(i, z, w) - w.lb(i) + z.s_l(i) - z.t_l(i);
         acc_abs(ri, w.rql(i));
         acc_abs(lam_max, z.lam_l(i));
         comp += z.t_l(i) * z.lam_l(i);
@@ -876,7 +883,7 @@ class OcpQpIpm {
         }
       }
       if (w.mu(i) > 0) {
-        w.rqu(i) = w.ub(i) - w.v(i) + z.s_u(i) - z.t_u(i);
+        w.rqu(i) = w.ub(i) - row_value(i, z, w) + z.s_u(i) - z.t_u(i);
         acc_abs(ri, w.rqu(i));
         acc_abs(lam_max, z.lam_u(i));
         comp += z.t_u(i) * z.lam_u(i);
@@ -1081,6 +1088,13 @@ class OcpQpIpm {
       w.hx.noalias() += s.C.transpose() * w.hg;
       if (k < n_) w.hu.noalias() += s.D.transpose() * w.hg;
     }
+  }
+
+  /// Value of row i at stage iterate z: x_i, u_i or (C x + D u)_i (from vg, stage_rows).
+  Scalar row_value(Index i, const Iterate& z, const Work& w) const {
+    if (i < nx_) return z.x(i);
+    if (i < nx_ + nu_) return z.u(i - nx_);
+    return w.vg(i - nx_ - nu_);
   }
 
   /// Entry i of the row space [x; u; g] in the three per-part vectors.
