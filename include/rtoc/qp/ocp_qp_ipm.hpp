@@ -746,10 +746,7 @@ class OcpQpIpm {
       carry_ *= c;
       carried_st_ *= c;
       carried_eq_ *= c;
-      for (Index k = 0; k <= n_; ++k) {
-        update_stage(k, a);
-        stage_rows(qp, k, r);
-      }
+      for (Index k = 0; k <= n_; ++k) stage_rows<true>(qp, k, r, a);
       return finish_carried(r, a, false);
     }
     ResidualVectors& rv = rvec_;
@@ -757,8 +754,7 @@ class OcpQpIpm {
     const Scalar cc = carry_ * c;
     carry_ = 1;
     for (Index k = 0; k <= n_; ++k) {
-      update_stage(k, a);
-      stage_rows(qp, k, r);
+      stage_rows<true>(qp, k, r, a);
       Work& w = work_[idx(k)];
       if (k < n_) {
         w.ru = cc * w.ru - ar * w.du;
@@ -839,15 +835,24 @@ class OcpQpIpm {
   }
 
   /// Row part of stage k's residuals: rq, rs, complementarity, W and the backend's wx,
-  /// wu, wg, and the multipliers' floor term (elementwise over the listed rows).
-  RTOC_FLATTEN void stage_rows(const Qp& qp, Index k, ResidualSums& acc) {
+  /// wu, wg, and the multipliers' floor term (elementwise over the listed rows). With
+  /// `Update`, update_stage(k, a) first, in the same loop over the rows.
+  template <bool Update = false>
+  RTOC_FLATTEN void stage_rows(const Qp& qp, Index k, ResidualSums& acc, Scalar a = 0) {
     Scalar& rs = acc.rs;
     Scalar& ri = acc.ri;
     Scalar& comp = acc.comp;
     Scalar& terms = acc.terms;
     const auto& s = qp[k];
-    const Iterate& z = iterate(k);
+    Iterate& z = iterate(k);
     Work& w = work_[idx(k)];
+    if constexpr (Update) {
+      z.x += a * w.dx;
+      if (k < n_) {
+        z.u += a * w.du;
+        z.pi += a * w.dpi;
+      }
+    }
     // Row values v = [x; u; C x + D u] read entry by entry from x, u and (general rows) the
     // scratch vg: a copy of x, u into a row vector would be read back entry by entry.
     if constexpr (NG != 0) {
@@ -869,6 +874,14 @@ class OcpQpIpm {
       const Index i = w.rows(j);
       Scalar el = 0, eu = 0;
       if (w.ml(i) > 0) {
+        if constexpr (Update) {
+          z.t_l(i) += a * w.dt_l(i);
+          z.lam_l(i) += a * w.dlam_l(i);
+          if (w.msl(i) > 0) {
+            z.s_l(i) += a * w.ds_l(i);
+            z.ls_l(i) += a * w.dls_l(i);
+          }
+        }
         w.rql(i) = row_value(i, z, w) - w.lb(i) + z.s_l(i) - z.t_l(i);
         acc_abs(ri, w.rql(i));
         acc_abs(lam_max, z.lam_l(i));
@@ -883,6 +896,14 @@ class OcpQpIpm {
         }
       }
       if (w.mu(i) > 0) {
+        if constexpr (Update) {
+          z.t_u(i) += a * w.dt_u(i);
+          z.lam_u(i) += a * w.dlam_u(i);
+          if (w.msu(i) > 0) {
+            z.s_u(i) += a * w.ds_u(i);
+            z.ls_u(i) += a * w.dls_u(i);
+          }
+        }
         w.rqu(i) = w.ub(i) - row_value(i, z, w) + z.s_u(i) - z.t_u(i);
         acc_abs(ri, w.rqu(i));
         acc_abs(lam_max, z.lam_u(i));
