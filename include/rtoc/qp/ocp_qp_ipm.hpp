@@ -872,16 +872,9 @@ class OcpQpIpm {
     w.wg.setZero();
     for (Index j = 0; j < w.nrows; ++j) {
       const Index i = w.rows(j);
+      if constexpr (Update) update_row(z, w, i, a);
       Scalar el = 0, eu = 0;
       if (w.ml(i) > 0) {
-        if constexpr (Update) {
-          z.t_l(i) += a * w.dt_l(i);
-          z.lam_l(i) += a * w.dlam_l(i);
-          if (w.msl(i) > 0) {
-            z.s_l(i) += a * w.ds_l(i);
-            z.ls_l(i) += a * w.dls_l(i);
-          }
-        }
         w.rql(i) = row_value(i, z, w) - w.lb(i) + z.s_l(i) - z.t_l(i);
         acc_abs(ri, w.rql(i));
         acc_abs(lam_max, z.lam_l(i));
@@ -896,14 +889,6 @@ class OcpQpIpm {
         }
       }
       if (w.mu(i) > 0) {
-        if constexpr (Update) {
-          z.t_u(i) += a * w.dt_u(i);
-          z.lam_u(i) += a * w.dlam_u(i);
-          if (w.msu(i) > 0) {
-            z.s_u(i) += a * w.ds_u(i);
-            z.ls_u(i) += a * w.dls_u(i);
-          }
-        }
         w.rqu(i) = w.ub(i) - row_value(i, z, w) + z.s_u(i) - z.t_u(i);
         acc_abs(ri, w.rqu(i));
         acc_abs(lam_max, z.lam_u(i));
@@ -1206,23 +1191,25 @@ class OcpQpIpm {
       z.u += a * w.du;
       z.pi += a * w.dpi;
     }
-    for (Index j = 0; j < w.nrows; ++j) {
-      const Index i = w.rows(j);
-      if (w.ml(i) > 0) {
-        z.t_l(i) += a * w.dt_l(i);
-        z.lam_l(i) += a * w.dlam_l(i);
-        if (w.msl(i) > 0) {
-          z.s_l(i) += a * w.ds_l(i);
-          z.ls_l(i) += a * w.dls_l(i);
-        }
+    for (Index j = 0; j < w.nrows; ++j) update_row(z, w, w.rows(j), a);
+  }
+
+  /// t, lam (and s, ls on soft sides) of row i: z <- z + a dz.
+  static void update_row(Iterate& z, const Work& w, Index i, Scalar a) {
+    if (w.ml(i) > 0) {
+      z.t_l(i) += a * w.dt_l(i);
+      z.lam_l(i) += a * w.dlam_l(i);
+      if (w.msl(i) > 0) {
+        z.s_l(i) += a * w.ds_l(i);
+        z.ls_l(i) += a * w.dls_l(i);
       }
-      if (w.mu(i) > 0) {
-        z.t_u(i) += a * w.dt_u(i);
-        z.lam_u(i) += a * w.dlam_u(i);
-        if (w.msu(i) > 0) {
-          z.s_u(i) += a * w.ds_u(i);
-          z.ls_u(i) += a * w.dls_u(i);
-        }
+    }
+    if (w.mu(i) > 0) {
+      z.t_u(i) += a * w.dt_u(i);
+      z.lam_u(i) += a * w.dlam_u(i);
+      if (w.msu(i) > 0) {
+        z.s_u(i) += a * w.ds_u(i);
+        z.ls_u(i) += a * w.dls_u(i);
       }
     }
   }
