@@ -835,6 +835,21 @@ TEST(RiccatiIpmAllocation, SolveAllocatesNothingFixedAndDynamic) {
     EXPECT_EQ(a, Status::Success);
     EXPECT_EQ(b, Status::Success);
   }
+  // With reg_primal the carried residuals take the per-stage vector path (ru <- (1 - a) ru
+  // - a reg du, update_and_estimate): allocation-free as well.
+  fs.settings().reg_primal = 1e-2;
+  ds.settings().reg_primal = 1e-2;
+  Status sr = Status::InvalidInput, sq = Status::InvalidInput;
+  {
+    rtoc::testing::AllocationScope scope;
+    sr = fs.solve(fq).status;
+    sq = ds.solve(dq).status;
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(sr, Status::Success);
+  EXPECT_EQ(sq, Status::Success);
+  fs.settings().reg_primal = 0;
+  ds.settings().reg_primal = 0;
   // The path without inequalities (start at zero, one Newton step) allocates nothing either.
   auto fu = fq;
   auto du = dq;
