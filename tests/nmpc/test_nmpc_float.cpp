@@ -73,14 +73,18 @@ TEST(RtiNmpcFloat, CartPoleClosedLoopMatchesDouble) {
   std::printf("[ measured ] float vs double NMPC: max |du| = %.2e N, max |dx| = %.2e, final |theta - pi| float %.2e "
               "double %.2e\n",
               du, dx, err_f, err_d);
-  // Tolerances. Each float QP stops at 1e-5 relative residuals instead of 1e-8; with inputs
-  // of O(1..10) N that moves each tick's input by ~1e-4 N (measured max 8.8e-5 N on x86-64, 1.03e-4 N on aarch64),
-  // and the contracting closed loop keeps the state difference at about dt/m times that
-  // (measured 1.0e-5). The bounds 1e-3 N and 1e-4 leave a factor ~10 for other rounding
-  // (aarch64 contracts a*b+c into FMAs); a broken float path (wrong casts, precision lost in
-  // the linearisation, a diverging loop) gives differences of O(0.1..1).
-  EXPECT_LE(du, 1e-3);
-  EXPECT_LE(dx, 1e-4);
+  // Tolerances. Each float QP stops at 1e-5 relative residuals instead of 1e-8, and the
+  // input error is about the stationarity residual times the sensitivity of u to it (~35 on
+  // this QP). The adaptive fraction to the boundary (docs/qp.md, step 8) stops the warm-started
+  // QPs of ticks 2-27 after 2 instead of 3 iterations, at stationarity ~8e-5 (within
+  // 1e-5 max(1, |q|, |r|)) where the fixed 0.995 overshot to ~1.4e-5: measured max |du|
+  // 2.7e-3 N (fixed rule: 7.7e-5 N), the contracting closed loop keeping the state difference
+  // at about dt/m times that (2.6e-4). The bounds 1e-2 N and 1e-3 leave a factor ~4 for QPs
+  // ending elsewhere inside their tolerance and for other rounding (aarch64 contracts a*b+c
+  // into FMAs); a broken float path (wrong casts, precision lost in the linearisation, a diverging loop)
+  // gives differences of O(0.1..1).
+  EXPECT_LE(du, 1e-2);
+  EXPECT_LE(dx, 1e-3);
   // Both end upright: from 0.3 rad the loop is at 2.0e-4 rad from pi after 4 s in either
   // precision (the slow closed-loop decay, not rounding); 1e-3 allows a factor 5.
   EXPECT_LT(err_d, 1e-3);

@@ -361,6 +361,42 @@ TEST(RiccatiIpmManufactured, RecoversPrimalDualSolutionAtRandomSizes) {
 
 
 
+TEST(RiccatiIpmStep, AdaptiveFractionToBoundarySavesIterationsAndKeepsTheSolution) {
+  // The same manufactured problems as above, at the default tolerances, with the adaptive
+  // fraction to the boundary (default) and with the fixed tau = 0.995 (tau_max = tau_min).
+  // Both must recover the manufactured KKT point; the adaptive rule must not take more
+  // iterations on any problem and must take fewer in total (measured: 96 -> 86 iterations
+  // over the 16 problems). 1e-5: default tolerance 1e-8 on mu, error ~ mu / margin (>= 0.5)
+  // times the KKT conditioning (~1e3).
+  std::mt19937 gen(3);
+  rtoc::OcpQpIpmSettings<double> fixed;
+  fixed.fraction_to_boundary_max = fixed.fraction_to_boundary;
+  int it_adaptive = 0, it_fixed = 0;
+  for (int trial = 0; trial < 16; ++trial) {
+    const Index nx = 1 + trial % 7, nu = 1 + trial % 4, ng = trial % 3, n = 2 + 2 * trial;
+    DynQp qp(n, nx, nu, ng);
+    fill_random(qp, gen);
+    const Manufactured m = manufacture(qp, gen);
+    DynIpm adaptive({}, n, nx, nu, ng), plain(fixed, n, nx, nu, ng);
+    const auto& ia = adaptive.solve(qp);
+    const auto& ip = plain.solve(qp);
+    ASSERT_EQ(ia.status, Status::Success) << "trial " << trial;
+    ASSERT_EQ(ip.status, Status::Success) << "trial " << trial;
+    double ea = 0, ep = 0;
+    for (Index k = 0; k <= n; ++k) {
+      ea = std::max(ea, (adaptive.x(k) - m.X.col(k)).lpNorm<Eigen::Infinity>());
+      ep = std::max(ep, (plain.x(k) - m.X.col(k)).lpNorm<Eigen::Infinity>());
+    }
+    EXPECT_LE(ea, 1e-5) << "trial " << trial;
+    EXPECT_LE(ep, 1e-5) << "trial " << trial;
+    EXPECT_LE(ia.iterations, ip.iterations) << "trial " << trial;
+    it_adaptive += ia.iterations;
+    it_fixed += ip.iterations;
+  }
+  EXPECT_LT(it_adaptive, it_fixed);
+  if (std::getenv("RTOC_QP_VERBOSE")) std::printf("iterations adaptive %d fixed %d\n", it_adaptive, it_fixed);
+}
+
 TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
   std::mt19937 gen(4);
   for (int trial = 0; trial < 12; ++trial) {
@@ -679,6 +715,12 @@ TEST_F(RiccatiIpmRejects, BadSettings) {
   EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
   solver.settings() = {};
   solver.settings().mu0 = -1;
+  EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
+  solver.settings() = {};
+  solver.settings().fraction_to_boundary_max = 1.0;  // a step may not reach the boundary
+  EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
+  solver.settings() = {};
+  solver.settings().fraction_to_boundary_max = 0.99;  // below tau_min = 0.995
   EXPECT_EQ(solver.solve(qp).status, Status::InvalidInput);
   EXPECT_TRUE(unchanged(solver, kept));
 }

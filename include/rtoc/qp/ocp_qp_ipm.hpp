@@ -134,7 +134,8 @@ struct OcpQpIpmSettings {
   Scalar tol_infeasibility = Scalar(1e-8);     ///< Farkas ratio |h| D / cert, > 0 (see file comment)
   Scalar mu0 = Scalar(1);                      ///< initial complementarity t lam (cold start), > 0
   Scalar initial_slack = Scalar(1);            ///< lower floor of the cold-start slacks t, s, > 0
-  Scalar fraction_to_boundary = Scalar(0.995); ///< step factor tau in (0, 1)
+  Scalar fraction_to_boundary = Scalar(0.995); ///< step factor tau_min in (0, 1), used while mu is large
+  Scalar fraction_to_boundary_max = Scalar(0.9999);  ///< tau_max in [tau_min, 1): factor near the solution
   Scalar min_step = Scalar(1e-10);             ///< steps below this count as stalled, in [0, 1)
   int max_small_steps = 3;                     ///< consecutive stalled steps -> MinStepReached, >= 1
   Scalar reg_primal = Scalar(0);               ///< shift added to the input Hessian blocks, >= 0
@@ -146,7 +147,9 @@ struct OcpQpIpmSettings {
     const bool ok = max_iterations >= 1 && tol_stationarity > 0 && tol_equality > 0 &&
                     tol_inequality > 0 && tol_complementarity > 0 && tol_infeasibility > 0 &&
                     mu0 > 0 && std::isfinite(mu0) && initial_slack > 0 && std::isfinite(initial_slack) &&
-                    fraction_to_boundary > 0 && fraction_to_boundary < 1 && min_step >= 0 &&
+                    fraction_to_boundary > 0 && fraction_to_boundary < 1 &&
+                    fraction_to_boundary_max >= fraction_to_boundary && fraction_to_boundary_max < 1 &&
+                    min_step >= 0 &&
                     min_step < 1 && max_small_steps >= 1 && reg_primal >= 0 &&
                     std::isfinite(reg_primal) && warm_start_floor > 0 && std::isfinite(warm_start_floor);
     return ok ? Status::Success : Status::InvalidInput;
@@ -483,7 +486,14 @@ class OcpQpIpm {
         // centring target is floored at a tenth of the complementarity tolerance: driving
         // mu far below what termination needs only inflates W = lam/t and the round-off.
         const Scalar smu = std::max(sigma * mu, Scalar(0.1) * settings_.tol_complementarity * scale_stat_);
-        alpha = std::min(Scalar(1), settings_.fraction_to_boundary * newton_direction(qp, true, smu));
+        // Fraction to the boundary tau = max(tau_min, min(tau_max, 1 - mu / scale)), which
+        // tends to 1 as mu -> 0 (Waechter & Biegler 2006, Sec. 2.2, with a cap): with a fixed
+        // 0.995 a full-length step can cut mu at most ~200-fold, and the last iteration is
+        // often spent on that factor alone. tau_max = 1 - 1e-4 bounds how far one step moves
+        // a slack toward zero (uncapped, the dense-KKT baseline met W ~ 1e16 at tolerance 1e-13).
+        const Scalar tau = std::max(settings_.fraction_to_boundary,
+                                    std::min(settings_.fraction_to_boundary_max, Scalar(1) - mu / scale_stat_));
+        alpha = std::min(Scalar(1), tau * newton_direction(qp, true, smu));
         mu = update_and_estimate(qp, alpha);
       }
       info_.step_primal = info_.step_dual = alpha;
