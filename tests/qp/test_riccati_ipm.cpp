@@ -645,6 +645,72 @@ class RiccatiIpmRejects : public ::testing::Test {
   Kept kept;
 };
 
+// Non-finite data in any field that a solve uses gives InvalidInput. Reference:
+// OcpQp::validate() itself, which rejects each of these problems (asserted). Every matrix
+// and vector field, at its first and last entry, at stage 0 (where a fixed x0 leaves rx_0
+// outside the residual norms), a middle stage and the last stage that uses it, with NaN,
+// +Inf and -Inf; on a boxed and an unconstrained problem (the one-step path) with x0 fixed
+// and a boxed one with x0 free; Riccati and dense backends. Each must give InvalidInput,
+// keep the previous solution bit for bit and solve the good data again to the same bits.
+template <class Solver>
+void expect_every_non_finite_entry_rejected(const DynQp& good, const char* label) {
+  const Index n = good.horizon(), nx = good.nx(), nu = good.nu(), ng = good.ng();
+  Solver solver({}, n, nx, nu, ng);
+  ASSERT_EQ(solver.solve(good).status, Status::Success) << label;
+  const Kept kept = snapshot(solver);
+  const double values[] = {std::numeric_limits<double>::quiet_NaN(), kInf, -kInf};
+  int cases = 0;
+  for (int field = 0; field < 10; ++field) {
+    const bool all_stages = (field == 0 || field == 1 || field == 2);  // Q, q, C: also stage N
+    for (const Index k : {Index(0), n / 2, all_stages ? n : n - 1}) {
+      for (int last = 0; last < 2; ++last) {
+        for (const double v : values) {
+          DynQp bad = good;
+          auto& s = bad[k];
+          auto set = [&](auto& m) { (last ? m(m.rows() - 1, m.cols() - 1) : m(0, 0)) = v; };
+          auto setv = [&](auto& x) { (last ? x(x.size() - 1) : x(0)) = v; };
+          switch (field) {
+            case 0: set(s.Q); break;
+            case 1: setv(s.q); break;
+            case 2: set(s.C); break;
+            case 3: set(s.A); break;
+            case 4: set(s.B); break;
+            case 5: set(s.S); break;
+            case 6: set(s.R); break;
+            case 7: set(s.D); break;
+            case 8: setv(s.r); break;
+            default: setv(s.b); break;
+          }
+          ASSERT_NE(bad.validate(), Status::Success);
+          const auto& info = solver.solve(bad);
+          EXPECT_EQ(info.status, Status::InvalidInput)
+              << label << " field " << field << " stage " << k << " last " << last << " value " << v;
+          EXPECT_TRUE(unchanged(solver, kept)) << label << " field " << field << " stage " << k;
+          ++cases;
+        }
+      }
+    }
+  }
+  ASSERT_EQ(solver.solve(good).status, Status::Success) << label;
+  EXPECT_TRUE(unchanged(solver, kept)) << label;
+  EXPECT_EQ(cases, 10 * 3 * 2 * 3);
+}
+
+TEST_F(RiccatiIpmRejects, NonFiniteDataAnywhereIsInvalidInput) {
+  DynQp plain{6, 3, 2, 1};
+  std::mt19937 gen(8);
+  fill_random(plain, gen);
+  DynQp free_x0 = qp;
+  free_x0.x0_fixed = false;
+  free_x0[0].lbx = (qp.x0.array() - 1).matrix();  // x_0 free within 1 of the fixed x0
+  free_x0[0].ubx = (qp.x0.array() + 1).matrix();
+  expect_every_non_finite_entry_rejected<DynIpm>(qp, "riccati boxed");
+  expect_every_non_finite_entry_rejected<DynIpm>(plain, "riccati unconstrained");
+  expect_every_non_finite_entry_rejected<DynIpm>(free_x0, "riccati free x0");
+  expect_every_non_finite_entry_rejected<DynDense>(qp, "dense boxed");
+  expect_every_non_finite_entry_rejected<DynDense>(plain, "dense unconstrained");
+}
+
 TEST_F(RiccatiIpmRejects, NanInDynamics) {
   DynQp bad = qp;
   bad[2].A(1, 1) = std::numeric_limits<double>::quiet_NaN();
