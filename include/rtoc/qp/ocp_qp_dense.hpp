@@ -37,7 +37,7 @@ class DenseKktBackend {
   /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates the (N(2nx+nu)+nx)^2 KKT once.
   DenseKktBackend(Index horizon, Index nx, Index nu, Index ng)
       : n_(horizon), nx_(nx), nu_(nu), nz_(horizon * (nx + nu) + nx), dim_(nz_ + horizon * nx),
-        kkt_(MatX::Zero(dim_, dim_)), rhs_(VecX::Zero(dim_)), ldlt_(dim_),
+        kkt_(MatX::Zero(dim_, dim_)), rhs_(VecX::Zero(dim_)), scale_(VecX::Ones(dim_)), ldlt_(dim_),
         gc_(MatX::Zero(ng, nx)), gd_(MatX::Zero(ng, nu)) {}
 
   /// \brief Assemble and factorise the KKT matrix (reads wx, wu, wg).
@@ -81,6 +81,13 @@ class DenseKktBackend {
       kkt_.block(uo, po, nu_, nx_) = s.B.transpose();
       kkt_.block(xoff(k + 1), po, nx_, nx_) = -MatX::Identity(nx_, nx_);
     }
+    // Symmetric scaling S K S with S_ii = 1 / sqrt(max(1, |K_ii|)): near convergence the
+    // barrier terms put diagonal entries of ~1e16 next to ones of ~1, and the diagonal
+    // pivoting of LDLT then met zero pivots at tolerance 1e-13; scaled, the primal diagonal
+    // is at most 1 (solve() scales the right-hand side and the solution with the same S).
+    for (Index i = 0; i < dim_; ++i) scale_(i) = Scalar(1) / std::sqrt(std::max(Scalar(1), Scalar(std::abs(kkt_(i, i)))));
+    kkt_.array().colwise() *= scale_.array();
+    kkt_.array().rowwise() *= scale_.transpose().array();
     ldlt_.compute(kkt_);
     if (ldlt_.info() != Eigen::Success) return Status::NotPositiveDefinite;
     // Pivots only need to be finite and non-zero: the KKT matrix is indefinite by nature,
@@ -101,7 +108,9 @@ class DenseKktBackend {
       rhs_.segment(uoff(k), nu_) = -w.hu;
       rhs_.segment(nz_ + k * nx_, nx_) = -w.rb;
     }
+    rhs_.array() *= scale_.array();
     ldlt_.solveInPlace(rhs_);
+    rhs_.array() *= scale_.array();
     for (Index k = 0; k <= n_; ++k) {
       Work& w = work[size_t(k)];
       w.dx = rhs_.segment(xoff(k), nx_);
@@ -111,7 +120,7 @@ class DenseKktBackend {
     }
   }
 
-  /// \brief The last assembled KKT matrix (dim x dim).
+  /// \brief The last assembled KKT matrix (dim x dim), scaled: S K S (see factorize()).
   const MatX& kkt() const noexcept { return kkt_; }
 
  private:
@@ -121,6 +130,7 @@ class DenseKktBackend {
   Index n_, nx_, nu_, nz_, dim_;
   MatX kkt_;
   VecX rhs_;
+  VecX scale_;  // S of the symmetric scaling (factorize)
   Eigen::LDLT<MatX, Eigen::Lower> ldlt_;
   MatX gc_, gd_;
 };
