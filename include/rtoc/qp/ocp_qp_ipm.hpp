@@ -1132,7 +1132,10 @@ class OcpQpIpm {
       w.vg.noalias() = s.C * w.dx;
       if (k < n_) w.vg.noalias() += s.D * w.du;
     }
-    Scalar c1 = 0, c2 = 0, wdv = 0;
+    // Separate sums per side and kind, each term formed before it is added: the sums are
+    // the only values carried from row to row, and one chain of dependent additions through
+    // all rows of a stage was the latency that bounded this loop.
+    Scalar c1l = 0, c1u = 0, c2l = 0, c2u = 0, c1s = 0, c2s = 0, wdv = 0;
     for (Index j = 0; j < w.nrows; ++j) {
       const Index i = w.rows(j);
       const Scalar dv = row_entry(i, w.dx, w.du, w.vg);
@@ -1145,16 +1148,18 @@ class OcpQpIpm {
           w.dls_l(i) = -(w.rcsl(i) + z.ls_l(i) * ds) / z.s_l(i);
           ratio(z.s_l(i), ds, a);
           ratio(z.ls_l(i), w.dls_l(i), a);
-          c1 += z.s_l(i) * w.dls_l(i) + z.ls_l(i) * ds;
-          c2 += ds * w.dls_l(i);
+          c1s += z.s_l(i) * w.dls_l(i) + z.ls_l(i) * ds;
+          c2s += ds * w.dls_l(i);
         }
         w.ds_l(i) = ds;
-        w.dlam_l(i) = -w.wl(i) * (dv + ds) - w.gl(i);
-        w.dt_l(i) = dv + ds + w.rql(i);
-        ratio(z.t_l(i), w.dt_l(i), a);
-        ratio(z.lam_l(i), w.dlam_l(i), a);
-        c1 += z.t_l(i) * w.dlam_l(i) + z.lam_l(i) * w.dt_l(i);
-        c2 += w.dt_l(i) * w.dlam_l(i);
+        const Scalar dlam = -w.wl(i) * (dv + ds) - w.gl(i), dt = dv + ds + w.rql(i);
+        w.dlam_l(i) = dlam;
+        w.dt_l(i) = dt;
+        ratio(z.t_l(i), dt, a);
+        ratio(z.lam_l(i), dlam, a);
+        const Scalar t1 = z.t_l(i) * dlam + z.lam_l(i) * dt;
+        c1l += t1;
+        c2l += dt * dlam;
       }
       if (w.mu(i) > 0) {
         wi = std::max(wi, w.wuu(i));
@@ -1164,22 +1169,24 @@ class OcpQpIpm {
           w.dls_u(i) = -(w.rcsu(i) + z.ls_u(i) * ds) / z.s_u(i);
           ratio(z.s_u(i), ds, a);
           ratio(z.ls_u(i), w.dls_u(i), a);
-          c1 += z.s_u(i) * w.dls_u(i) + z.ls_u(i) * ds;
-          c2 += ds * w.dls_u(i);
+          c1s += z.s_u(i) * w.dls_u(i) + z.ls_u(i) * ds;
+          c2s += ds * w.dls_u(i);
         }
         w.ds_u(i) = ds;
-        w.dlam_u(i) = -w.wuu(i) * (-dv + ds) - w.gu(i);
-        w.dt_u(i) = -dv + ds + w.rqu(i);
-        ratio(z.t_u(i), w.dt_u(i), a);
-        ratio(z.lam_u(i), w.dlam_u(i), a);
-        c1 += z.t_u(i) * w.dlam_u(i) + z.lam_u(i) * w.dt_u(i);
-        c2 += w.dt_u(i) * w.dlam_u(i);
+        const Scalar dlam = -w.wuu(i) * (-dv + ds) - w.gu(i), dt = -dv + ds + w.rqu(i);
+        w.dlam_u(i) = dlam;
+        w.dt_u(i) = dt;
+        ratio(z.t_u(i), dt, a);
+        ratio(z.lam_u(i), dlam, a);
+        const Scalar t1 = z.t_u(i) * dlam + z.lam_u(i) * dt;
+        c1u += t1;
+        c2u += dt * dlam;
       }
       wdv = std::max(wdv, wi * std::abs(dv));
     }
     if (affine) {
-      aff_c1_ += c1;
-      aff_c2_ += c2;
+      aff_c1_ += (c1l + c1u) + c1s;
+      aff_c2_ += (c2l + c2u) + c2s;
     } else {
       wdv_ = std::max(wdv_, wdv);
     }
