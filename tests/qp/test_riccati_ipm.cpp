@@ -397,6 +397,49 @@ TEST(RiccatiIpmStep, AdaptiveFractionToBoundarySavesIterationsAndKeepsTheSolutio
   if (std::getenv("RTOC_QP_VERBOSE")) std::printf("iterations adaptive %d fixed %d\n", it_adaptive, it_fixed);
 }
 
+TEST(RiccatiIpmLastStage, ProductsKeptWithinASolveAreRecomputedForNewData) {
+  // Without inequality rows at stage N the backend keeps PA, PB, B'PB, B'PA, A'PA of stage
+  // N-1 from the first factorisation of a solve. Reference: a fresh solver on the same data,
+  // which must agree bit for bit (same arithmetic) after the kept solver has solved other
+  // data: different A_{N-1}, B_{N-1}, Q_N, then a terminal bound (rows at N: nothing kept),
+  // then none again. Also against the dense-KKT baseline (1e-8, as in the random tests).
+  std::mt19937 gen(21);
+  const Index n = 8, nx = 4, nu = 2, ng = 0;
+  auto input_boxed = [&](std::mt19937& g) {
+    DynQp qp(n, nx, nu, ng);
+    fill_random(qp, g, false);
+    for (Index k = 0; k < n; ++k) {
+      qp[k].lbu.setConstant(-0.3);
+      qp[k].ubu.setConstant(0.3);
+    }
+    return qp;
+  };
+  const DynQp a = input_boxed(gen);
+  DynQp b = a;
+  b[n - 1].A *= 0.9;
+  b[n - 1].B(0, 0) += 0.5;
+  b[n].Q.diagonal().array() += 2.0;
+  DynQp c = b;
+  c[n].lbx(0) = -1e-3;  // a terminal box: stage N has a row
+  c[n].ubx(0) = 1e-3;
+  DynIpm kept({}, n, nx, nu, ng);
+  int solves = 0;
+  for (const DynQp* qp : {&a, static_cast<const DynQp*>(&b), static_cast<const DynQp*>(&c), static_cast<const DynQp*>(&b), &a}) {
+    SCOPED_TRACE(solves++);
+    ASSERT_EQ(kept.solve(*qp).status, Status::Success);
+    DynIpm fresh({}, n, nx, nu, ng);
+    ASSERT_EQ(fresh.solve(*qp).status, Status::Success);
+    EXPECT_EQ(kept.info().iterations, fresh.info().iterations);
+    EXPECT_EQ(max_diff_solvers(kept, fresh, true), 0.0);
+    DynDense dense({}, n, nx, nu, ng);
+    ASSERT_EQ(dense.solve(*qp).status, Status::Success);
+    EXPECT_LE(max_diff_solvers(kept, dense), 1e-8);
+    int active = 0;
+    for (Index k = 0; k < n; ++k) active += int(((kept.u(k).array().abs() - 0.3).abs() < 1e-6).count());
+    EXPECT_GT(active, 0);  // the bounds shape the solution (the barrier terms vary)
+  }
+}
+
 TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
   std::mt19937 gen(4);
   for (int trial = 0; trial < 12; ++trial) {

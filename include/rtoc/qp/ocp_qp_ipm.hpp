@@ -240,6 +240,17 @@ struct has_staged_solve<B, Qp, W, Before, After,
                                                                       true, std::declval<Before&>(),
                                                                       std::declval<After&>()))>> : std::true_type {};
 
+/// Backends with `new_problem()` are told before the first factorisation of each solve
+/// (they may keep data-only products between the factorisations of one solve).
+template <class B, class = void>
+struct has_new_problem : std::false_type {};
+template <class B>
+struct has_new_problem<B, std::void_t<decltype(std::declval<B&>().new_problem())>> : std::true_type {};
+template <class B>
+void new_problem(B& backend) {
+  if constexpr (has_new_problem<B>::value) backend.new_problem();
+}
+
 template <class B, class Qp, class W, class Before, class After>
 void staged_solve(B& backend, const Qp& qp, W& work, bool x0_fixed, Before&& before, After&& after) {
   if constexpr (has_staged_solve<B, Qp, W, Before, After>::value) {
@@ -400,6 +411,7 @@ class OcpQpIpm {
       return info_;
     }
     setup(qp);
+    detail::new_problem(backend_);
     // Without inequalities the Newton matrix is the same at every iterate: factorised at
     // most once per solve, and not at all by resolve() when the kept one matches.
     bool factored = reuse && m_ == 0 && plain_factor_ && plain_x0_fixed_ == qp.x0_fixed &&

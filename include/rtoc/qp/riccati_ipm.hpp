@@ -18,6 +18,9 @@
 ///                  Re = Rt + B'PB = L D L'                           (re: L, d in place, rd = 1/d; else NotPositiveDefinite)
 ///                  Ge = St + B'PA,  K_k' = -Ge' Re^{-1}              (ge, kt; K = kt')
 ///                  P_k = Qt + A'PA + K_k'Ge, lower triangle, mirrored (skipped at k = 0 when x0 fixed)
+///     stage N-1 without an inequality row at stage N: P_N = Qt_N = Q_N at every iteration,
+///                  so PA, PB, B'PB, B'PA, A'PA of k = N-1 come from the first
+///                  factorisation of the solve (last_apa, last_bpa, last_bpb; new_problem())
 ///     free x0:     P_0 = L0 D0 L0'                                   (l0, rd0)
 ///   solve:      p_N = hx_N
 ///     k = N-1..0:  w = P_{k+1} rb_k + p_{k+1},  g = hu_k + B'w
@@ -84,10 +87,15 @@ class RiccatiBackend {
 
   /// \param[in] horizon N, \param[in] nx, nu, ng sizes; allocates once.
   RiccatiBackend(Index horizon, Index nx, Index nu, Index ng)
-      : f_(make(horizon, StageFactor(nx, nu))), l0_(StateMat::Zero(nx, nx)), rd0_(Vec<Scalar, NX>::Zero(nx)), gc_(ng, nx), gd_(ng, nu), n_(horizon) {
+      : f_(make(horizon, StageFactor(nx, nu))), l0_(StateMat::Zero(nx, nx)), rd0_(Vec<Scalar, NX>::Zero(nx)), gc_(ng, nx), gd_(ng, nu),
+        last_apa_(StateMat::Zero(nx, nx)), last_bpa_(GainMat::Zero(nu, nx)), last_bpb_(SqMat<Scalar, NU>::Zero(nu, nu)), n_(horizon) {
     gc_.setZero();
     gd_.setZero();
   }
+
+  /// rief Called by the IPM before the first factorisation of each solve: the data may
+  /// have changed, so the products of the last stage kept by factorize() are recomputed.
+  void new_problem() noexcept { last_kept_ = false; }
 
   /// \brief Backward matrix recursion (reads at, bt, wx, wu, wg of `work`).
   /// \return Success, or NotPositiveDefinite when some Re_k (or P_0 with x0 free) is not
@@ -102,19 +110,40 @@ class RiccatiBackend {
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
     }
+    // Without an inequality row at stage N, P_N = Q_N is the same at every iteration of a
+    // solve, and so are PA, PB, B'PB, B'PA and A'PA of stage N-1 (88 % of its flops at
+    // 12 x 4): formed at the first factorisation of the solve (new_problem()), then reused.
+    const bool keep_last = (work[size_t(n_)].nrows == 0);
     for (Index k = n_ - 1; k >= 0; --k) {
       const auto& s = qp[k];
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StateMat& P1 = f_[size_t(k + 1)].P;
-      kernels::product<false>(f.pa, P1, s.A);
-      kernels::product<false>(f.pb, P1, s.B);
+      const bool last = keep_last && k == n_ - 1;
+      if (!last || !last_kept_) {
+        kernels::product<false>(f.pa, P1, s.A);
+        kernels::product<false>(f.pb, P1, s.B);
+      }
       f.re = s.R;
       f.re.diagonal() += w.wu;
       f.re.diagonal().array() += reg;
-      kernels::product<true>(f.re, w.bt, f.pb);
       f.ge = s.S;
-      kernels::product<true>(f.ge, w.bt, f.pa);
+      if (last) {
+        if (!last_kept_) {
+          last_bpb_.setZero();
+          kernels::product<true>(last_bpb_, w.bt, f.pb);
+          last_bpa_.setZero();
+          kernels::product<true>(last_bpa_, w.bt, f.pa);
+          last_apa_.setZero();
+          if (!(k == 0 && x0_fixed)) kernels::product_lower(last_apa_, w.at, f.pa);
+          last_kept_ = true;
+        }
+        f.re += last_bpb_;
+        f.ge += last_bpa_;
+      } else {
+        kernels::product<true>(f.re, w.bt, f.pb);
+        kernels::product<true>(f.ge, w.bt, f.pa);
+      }
       if constexpr (NG != 0) {
         if (qp.ng() > 0) {
           gd_ = w.wg.asDiagonal() * s.D;
@@ -133,7 +162,7 @@ class RiccatiBackend {
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
       // A'PA and K'Ge = Ge'K = -Ge' Re^-1 Ge are symmetric: lower triangle only, mirrored.
-      kernels::product_lower(f.P, w.at, f.pa);
+      if (last) f.P += last_apa_; else kernels::product_lower(f.P, w.at, f.pa);
       kernels::product_lower(f.P, f.kt, f.ge);
       kernels::mirror_lower(f.P);
     }
@@ -312,6 +341,10 @@ class RiccatiBackend {
   Vec<Scalar, NX> rd0_;        // its reciprocal pivots
   Mat<Scalar, NG, NX> gc_;
   Mat<Scalar, NG, NU> gd_;
+  StateMat last_apa_;                // A'PA, B'PA, B'PB of stage N-1 (factorize, keep_last)
+  GainMat last_bpa_;
+  SqMat<Scalar, NU> last_bpb_;
+  bool last_kept_ = false;           // they are those of the current solve's data
   Index n_;
   bool valid_ = false;
 };
