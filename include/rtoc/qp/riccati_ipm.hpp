@@ -93,7 +93,7 @@ class RiccatiBackend {
     gd_.setZero();
   }
 
-  /// rief Called by the IPM before the first factorisation of each solve: the data may
+  /// \brief Called by the IPM before the first factorisation of each solve: the data may
   /// have changed, so the products of the last stage kept by factorize() are recomputed.
   void new_problem() noexcept { last_kept_ = false; }
 
