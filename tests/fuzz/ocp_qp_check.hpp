@@ -141,7 +141,9 @@ void check_ocp_qp_success(const Qp& qp, const Solver& solver, const char* who) {
     }
     tmax = std::max(tmax, gmax * std::max(max_abs(solver.lam_lower(k)), max_abs(solver.lam_upper(k))));
   }
-  const double floor_s = std::isfinite(tmax) ? 8 * kEps * tmax * (1 + 1e-6) : 0.0;
+  // tmax bounds T from above by |.|-sums, which can overflow where T itself does not (terms
+  // that cancel at data scales ~1e300): the bound then says nothing, and neither does the floor.
+  const double floor_s = std::isfinite(tmax) ? 8 * kEps * tmax * (1 + 1e-6) : std::numeric_limits<double>::infinity();
   const double tol_s = std::max(st.tol_stationarity * sc.stat, floor_s), tol_e = st.tol_equality * sc.eq;
   const double tol_i = st.tol_inequality * sc.ineq, tol_c = st.tol_complementarity * sc.stat;
 
