@@ -223,8 +223,14 @@ void check_success(const Qp& qp, const Problem& p, double ratio) {
   // factorises one triangle, so H z is met only to |H - H'| |z| nv, which can be far above
   // 1e-8 |H| |z| (seen: H ~ 1e-8 with 4e-14 asymmetry, |z| ~ 1e8: 2.3e-6).
   const double asym = rtoc_fuzz::max_abs(MatrixXd(p.h - p.h.transpose())) * zinf * double(nv);
+  // The multipliers (y, w) of the stacked constraint matrix N = [C; I] come out of one
+  // factorisation, each accurate to eps |(y, w)| at best, and N' (y, w) carries that error
+  // times |N|: the multiplier term is bounded normwise, max(1, |C|) |(y, w)| (nc + 1), not
+  // by |C| |y| + |w| (seen: w = 7.9e269 at a bound, y = 2.3e254 (= eps |w|) on a row with
+  // a 1e8 entry: |C' y| = 2.3e262 = 1.5e-8 of the componentwise scale).
+  const double mult = std::max(rtoc_fuzz::max_abs(y), rtoc_fuzz::max_abs(w));
   const double scale = rtoc_fuzz::max_abs(p.h) * zinf * double(nv) + rtoc_fuzz::max_abs(p.g) +
-                       rtoc_fuzz::max_abs(p.c) * rtoc_fuzz::max_abs(y) * double(nc) + rtoc_fuzz::max_abs(w);
+                       std::max(1.0, rtoc_fuzz::max_abs(p.c)) * mult * double(nc + 1);
   if (ratio >= 1e-4 && !std::isfinite(scale)) return;
   if (ratio >= 1e-4)
     FUZZ_CHECK(stat <= 1e-8 * std::max(1.0, scale) + asym, "stationarity %.3e > 1e-8 * %.3e + %.3e", stat, scale,
