@@ -321,6 +321,51 @@ TEST(DenseQp, EqualityConstrainedMatchesKktSolve) {
   }
 }
 
+// A flat Hessian (1e-3 in five directions, |H^{-1} g| ~ 1e4), nearly parallel rows and a
+// dependency tolerance of 5.2e-7 (allowed; the default is 1e4 eps): rows 1..5 are taken as
+// dependent on the way, their tiny primal steps dropped, and the iterate ended 8e-5 off the
+// optimum along the active set (stationarity 6e-4) before the final null-space Newton step
+// (fuzz_dense_qp finding). Reference: the KKT system of the optimal active set {row 0
+// lower, row 7 upper, z0 upper} solved in exact rational arithmetic (Python fractions on the
+// doubles below), rounded to double. Tolerance 1e-7 on |z| ~ 600 (2e-10 relative): the
+// measured error is ~1e-12, the error without the step 8e-5.
+TEST(DenseQp, FlatHessianPastNearlyParallelRowsMatchesExactKkt) {
+  rtoc::DenseQpSettings<double> s;
+  s.dependency_tolerance = 5.158922713054094e-07;
+  DynQp qp(s, 6, 8);
+  Vx hd(6);
+  hd << 0.001, 0.001, 0.001, 0.001, 0.001, 7.6472941176470588;
+  const Mx h = hd.asDiagonal();
+  Vx g(6);
+  g << 8.7316700999465944, 8.7450980392156872, 9.682612344548712, 9.6862745098039191, 9.6862745098039191,
+      9.6862745098039191;
+  const double a = 1.9372549019607841, b = 1.0588235294117645;
+  Mx c(8, 6);
+  c << a, a, a, a, a, 1.0589456015869381, a, a, a, a, a, b, a, a, a, a, a, b, a, a, a, a, a, b, a, a, a, a, a, b, a,
+      a, a, a, a, b, a, a, a, a, 3.0518043793392735e-05, b, a, a, a, a, -1.5, 1.0469214923323413;
+  Vx lb(8), ub(8);
+  lb << -5.982032826769708, -6.2169606808324227, -6.2169606808324227, -6.2169606808324227, -6.2169606808324227,
+      -6.2169606808324227, -0.41202724312025563, 4.1185517305867094;
+  ub << 1.8994049968054805, 1.9006867544616943, 1.9006867544616943, 1.9006867544616943, 1.9006867544616943,
+      1.9006867544616943, 7.7056201921738614, 12.236199165880826;
+  Vx zlb(6), zub(6);
+  zlb << -6.6597392589608599, -kInf, -kInf, -kInf, -6.8600292194399941, -7.0588237176470585;
+  zub << 1.4579081763332566, kInf, 6.0102942426470589, kInf, 1.0615398236972613, 1.0588237176470585;
+  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  ASSERT_EQ(info.status, Status::Success);
+  Vx z_ref(6);
+  z_ref << 1.4579081763332566, 626.5897448334603, -310.92456049956456, -314.5867257547717, -5.298140187949051,
+      -0.5966063843345659;
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(qp.solution()(i), z_ref(i), 1e-7) << "z_" << i;
+  // Multipliers of the active set (y < 0: lower side), the other rows and bounds at 0.
+  EXPECT_NEAR(qp.multipliers()(0), -4.927593392281174, 1e-9);
+  EXPECT_NEAR(qp.multipliers()(7), 0.08998127703313152, 1e-9);
+  EXPECT_NEAR(qp.box_multipliers()(0), 0.6385597759262198, 1e-9);
+  for (int i = 1; i < 7; ++i) EXPECT_EQ(qp.multipliers()(i), 0.0);
+  for (int j = 1; j < 6; ++j) EXPECT_EQ(qp.box_multipliers()(j), 0.0);
+  EXPECT_LT(info.stationarity, 1e-10);  // measured 2.8e-12; 6.0e-4 without the step
+}
+
 TEST(DenseQp, DetectsInfeasibleRows) {
   rtoc::DenseQp<double, 2, 3> qp;
   const Eigen::Matrix2d h = Eigen::Matrix2d::Identity();

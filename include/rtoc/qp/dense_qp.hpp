@@ -28,6 +28,7 @@
 ///   t1 = min_{j ineq, r_j>0} u_j / r_j     partial step (drops a constraint)
 ///   t2 = -s_p / (z' n_p),  z' n_p = |d2|^2 full step (adds constraint p)
 ///   z = 0 and no r_j > 0   ->   Status::Infeasible (GI 1983, Step 2(a))
+///   at the optimum, once: x -= J2 J2' (H x + g)   refine_stationarity (null-space Newton step)
 /// ```
 /// Linear dependence: a constraint whose normal lies (to `dependency_tolerance`,
 /// relative) in the span of the active normals has `|d2| <= tol |d|`; it is never
@@ -313,6 +314,7 @@ class DenseQp {
     }
 
     int iter = 0, refinements = 0;
+    bool stationarity_refined = false;
     const Scalar ptol = settings_.primal_tolerance;
     const Scalar dtol2 = settings_.dependency_tolerance * settings_.dependency_tolerance;
     // Refinement onto the active constraints (refine_active) matters only when the
@@ -391,6 +393,12 @@ class DenseQp {
         // tolerance (they are not part of the selection above). Each pass through the loop
         // refines x onto them; when a few passes do not suffice (|H^{-1} g| beyond ~1e60
         // |x|), the iterate is too inaccurate to report.
+        // One null-space Newton step first (refine_stationarity), then Step 1 again: it
+        // moves x along the active constraints only, by the rounding of the path.
+        if (!stationarity_refined) {
+          stationarity_refined = true;
+          if (refine_stationarity(g)) continue;
+        }
         if (active_within_tolerance(c, lb, ub, zlb, zub)) break;
         if (++refinements > kMaxRefinements) return fail(Status::NumericalFailure, iter);
         refine_active(c, lb, ub, zlb, zub);  // then select again from the refined point
@@ -693,6 +701,29 @@ class DenseQp {
     }
     r_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().transpose().solveInPlace(tmp_.head(q));
     x_.noalias() += j_.leftCols(q) * tmp_.head(q);
+  }
+
+  /// Null-space Newton step on the active set: x -= J2 J2' (H x + g), J2 the last n - q
+  /// columns of J (J'H J = I, J1'N = R, so J2'N = 0 and J2 J2' = Z (Z'H Z)^{-1} Z' for a
+  /// basis Z of the null space of the active normals N'). From a point on the active
+  /// constraints it lands on their equality-constrained minimiser, with an error of
+  /// eps |J2|^2 |H x + g| instead of the rounding of the whole path of partial steps from
+  /// x0 = -H^{-1} g, which the dual steps do not correct (fuzz_dense_qp: H = diag(1e-3 x 5,
+  /// 7.6), |x0| = 1e4, seven steps past nearly parallel rows, x off by 8e-5 along the
+  /// active set, stationarity 6e-4 where this step leaves 1e-13). The multipliers are
+  /// those of the dual steps (accurate: J1'(H x + g) does not depend on the null-space
+  /// error). Returns false when there is no null space (q = n) or the step is not finite
+  /// (x then unchanged).
+  bool refine_stationarity(const VarVec& g) {
+    const Index q = q_, f = n_ - q;
+    if (f == 0) return false;
+    nrm_.noalias() = h_ * x_;
+    nrm_ += g;
+    tmp_.head(f).noalias() = j_.rightCols(f).transpose() * nrm_;
+    z_.noalias() = j_.rightCols(f) * tmp_.head(f);
+    if (!all_finite(z_)) return false;
+    x_ -= z_;
+    return true;
   }
 
   /// True when every active constraint holds with equality, |n_k'x - b_k| within the
