@@ -314,7 +314,7 @@ class DenseQp {
     }
 
     int iter = 0, refinements = 0;
-    bool stationarity_refined = false;
+    bool stationarity_refined = false, dropped_step = false;
     const Scalar ptol = settings_.primal_tolerance;
     const Scalar dtol2 = settings_.dependency_tolerance * settings_.dependency_tolerance;
     // Refinement onto the active constraints (refine_active) matters only when the
@@ -394,8 +394,10 @@ class DenseQp {
         // refines x onto them; when a few passes do not suffice (|H^{-1} g| beyond ~1e60
         // |x|), the iterate is too inaccurate to report.
         // One null-space Newton step first (refine_stationarity), then Step 1 again: it
-        // moves x along the active constraints only, by the rounding of the path.
-        if (!stationarity_refined) {
+        // moves x along the active constraints only, by the rounding of the path. Only
+        // when that can matter: a long path (the refinement gate above) or a primal step
+        // dropped for a row taken as dependent (else +8..17 % on the benchmark solves).
+        if (!stationarity_refined && (dropped_step || !(reach <= refine_ratio * xinf))) {
           stationarity_refined = true;
           if (refine_stationarity(g)) continue;
         }
@@ -414,6 +416,7 @@ class DenseQp {
         compute_d(c, p, side_p);
         const Index q = q_;
         const bool dependent = is_dependent(dtol2);
+        dropped_step = dropped_step || dependent;
         if (!dependent) z_.noalias() = j_.rightCols(n_ - q) * d_.tail(n_ - q);
         if (q > 0) {
           rdir_.head(q) = d_.head(q);
