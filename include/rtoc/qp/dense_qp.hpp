@@ -28,7 +28,8 @@
 ///   t1 = min_{j ineq, r_j>0} u_j / r_j     partial step (drops a constraint)
 ///   t2 = -s_p / (z' n_p),  z' n_p = |d2|^2 full step (adds constraint p)
 ///   z = 0 and no r_j > 0   ->   Status::Infeasible (GI 1983, Step 2(a))
-///   at the optimum, once: x -= J2 J2' (H x + g)   refine_stationarity (null-space Newton step)
+///   at the optimum, once when gated: x -= J2 J2' (H x + g), u = R^{-1} J1' (H x + g)
+///                                                  refine_stationarity
 /// ```
 /// Linear dependence: a constraint whose normal lies (to `dependency_tolerance`,
 /// relative) in the span of the active normals has `|d2| <= tol |d|`; it is never
@@ -706,27 +707,44 @@ class DenseQp {
     x_.noalias() += j_.leftCols(q) * tmp_.head(q);
   }
 
-  /// Null-space Newton step on the active set: x -= J2 J2' (H x + g), J2 the last n - q
-  /// columns of J (J'H J = I, J1'N = R, so J2'N = 0 and J2 J2' = Z (Z'H Z)^{-1} Z' for a
-  /// basis Z of the null space of the active normals N'). From a point on the active
-  /// constraints it lands on their equality-constrained minimiser, with an error of
+  /// Null-space Newton step on the active set, x -= J2 J2' (H x + g), then the multipliers
+  /// of that point, u = R^{-1} J1' (H x + g). J2 = the last n - q columns of J (J'H J = I,
+  /// J1'N = R, so J2'N = 0 and J2 J2' = Z (Z'H Z)^{-1} Z' for a basis Z of the null space
+  /// of the active normals N'); GI's stationarity is H x + g = N u.
+  ///
+  /// The step lands on the minimiser of the active set, with an error of
   /// eps |J2|^2 |H x + g| instead of the rounding of the whole path of partial steps from
-  /// x0 = -H^{-1} g, which the dual steps do not correct (fuzz_dense_qp: H = diag(1e-3 x 5,
-  /// 7.6), |x0| = 1e4, seven steps past nearly parallel rows, x off by 8e-5 along the
-  /// active set, stationarity 6e-4 where this step leaves 1e-13). The multipliers are
-  /// those of the dual steps (accurate: J1'(H x + g) does not depend on the null-space
-  /// error). Returns false when there is no null space (q = n) or the step is not finite
-  /// (x then unchanged).
+  /// x0 = -H^{-1} g, which the dual steps do not correct; and a row taken as dependent
+  /// (|J2'n| <= tol |J'n|) had its primal step z = J2 J2'n dropped and its dual step taken
+  /// as if n were in the span of N, an error of t |H z| <= t tol |n|-ish in stationarity
+  /// for a step length t. fuzz_dense_qp, tol = 5.2e-7: H = diag(1e-3 x 5, 7.6), |x0| = 1e4,
+  /// x 8e-5 off along the active set, stationarity 6e-4 -> 3e-12; tol = 1.5e-7, six
+  /// active constraints of six variables, multipliers ~4e5 on three nearly dependent rows:
+  /// stationarity 0.39 with the multipliers of the dual steps. The new multipliers are
+  /// taken only when every inequality's stays >= 0 (else the dual steps' ones stand).
+  /// Returns true when x changed (x unchanged when q = n or the step is not finite).
   bool refine_stationarity(const VarVec& g) {
     const Index q = q_, f = n_ - q;
-    if (f == 0) return false;
+    bool moved = false;
+    if (f > 0) {
+      nrm_.noalias() = h_ * x_;
+      nrm_ += g;
+      tmp_.head(f).noalias() = j_.rightCols(f).transpose() * nrm_;
+      z_.noalias() = j_.rightCols(f) * tmp_.head(f);
+      if (all_finite(z_)) {
+        x_ -= z_;
+        moved = true;
+      }
+    }
+    if (q == 0) return moved;
     nrm_.noalias() = h_ * x_;
     nrm_ += g;
-    tmp_.head(f).noalias() = j_.rightCols(f).transpose() * nrm_;
-    z_.noalias() = j_.rightCols(f) * tmp_.head(f);
-    if (!all_finite(z_)) return false;
-    x_ -= z_;
-    return true;
+    rdir_.head(q).noalias() = j_.leftCols(q).transpose() * nrm_;
+    r_.topLeftCorner(q, q).template triangularView<Eigen::Upper>().solveInPlace(rdir_.head(q));
+    bool ok = all_finite(rdir_.head(q));
+    for (Index k = 0; k < q && ok; ++k) ok = act_side_(k) == 0 || rdir_(k) >= Scalar(0);
+    if (ok) u_.head(q) = rdir_.head(q);
+    return moved;
   }
 
   /// True when every active constraint holds with equality, |n_k'x - b_k| within the
