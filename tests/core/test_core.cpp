@@ -95,6 +95,30 @@ TEST(Checks, SymmetryIsRelative) {
   EXPECT_TRUE(rtoc::is_symmetric(Eigen::MatrixXd(0, 0)));
 }
 
+// same_bits: byte equality (the shortcut for repeated stage data must give what the
+// data itself gives): equal values, one entry differing in its last bit, -0 against +0
+// (equal as numbers, different bits), the same NaN (equal bits), other shapes, and a
+// Dynamic matrix against a fixed one of the same size.
+TEST(Checks, SameBits) {
+  Eigen::Matrix3d a;
+  a << 4, 1, 2, 1, 5, 3, 2, 3, 6;
+  Eigen::Matrix3d b = a;
+  EXPECT_TRUE(rtoc::same_bits(a, b));
+  b(2, 1) = std::nextafter(b(2, 1), 10.0);
+  EXPECT_FALSE(rtoc::same_bits(a, b));
+  b = a;
+  a(0, 2) = 0.0;
+  b(0, 2) = -0.0;
+  EXPECT_FALSE(rtoc::same_bits(a, b));
+  a(0, 2) = b(0, 2) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(rtoc::same_bits(a, b));
+  const Eigen::MatrixXd d = a;
+  EXPECT_TRUE(rtoc::same_bits(d, a));
+  EXPECT_FALSE(rtoc::same_bits(Eigen::MatrixXd(a.transpose().eval().topRows(2)), a));
+  EXPECT_TRUE(rtoc::same_bits(Eigen::MatrixXd(0, 3), Eigen::MatrixXd(0, 3)));
+  EXPECT_FALSE(rtoc::same_bits(Eigen::MatrixXd(0, 3), Eigen::MatrixXd(3, 0)));
+}
+
 TEST(Checks, BoundsOrdered) {
   const double inf = std::numeric_limits<double>::infinity();
   Eigen::Vector3d lb(-1, -inf, 0), ub(1, 2, 0);

@@ -490,6 +490,44 @@ TEST(RiccatiIpmConstrained, TimeVaryingDataMatchesDenseBaseline) {
   }
 }
 
+// Stage data repeated bit for bit from the stage before take shortcuts (setup copies the
+// transposes A', B' of stage k - 1, validate() skips the symmetry test of a repeated Q or
+// R). Piecewise-constant data, with runs of repeated A, B, Q, R that switch at different
+// stages (and an A repeated while B changes), against the dense baseline, which builds
+// its KKT matrix from the stage data directly; and the fixed-size solver, whose copies are
+// plain assignments, against the Dynamic one. A transpose taken from the wrong stage
+// changes the solution by O(1) (the time-varying test above).
+TEST(RiccatiIpmConstrained, PiecewiseConstantDataMatchesDenseBaseline) {
+  std::mt19937 gen(11);
+  DynQp qp(12, 3, 2, 1);
+  fill_random(qp, gen, true);
+  for (Index k = 1; k <= 12; ++k) {
+    auto& s = qp[k];
+    const auto& p = qp[k - 1];
+    if (k % 4 != 0) s.A = p.A;          // A switches at 4, 8, 12
+    if (k % 3 != 0) s.B = p.B;          // B at 3, 6, 9, 12
+    if (k != 5 && k != 10) s.Q = p.Q;   // Q at 5, 10
+    if (k != 7) s.R = p.R;              // R at 7
+  }
+  add_feasible_bounds(qp, gen);
+  DynIpm ric(tight(), 12, 3, 2, 1);
+  DynDense dense(tight(), 12, 3, 2, 1);
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  ASSERT_EQ(dense.solve(qp).status, Status::Success);
+  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  rtoc::OcpQp<double, 3, 2, 1, 12> fq;
+  for (Index k = 0; k <= 12; ++k) {
+    auto& f = fq[k];
+    const auto& d = qp[k];
+    f.A = d.A; f.B = d.B; f.b = d.b; f.Q = d.Q; f.R = d.R; f.S = d.S; f.q = d.q; f.r = d.r;
+    f.C = d.C; f.D = d.D; f.lg = d.lg; f.ug = d.ug; f.lbx = d.lbx; f.ubx = d.ubx; f.lbu = d.lbu; f.ubu = d.ubu;
+  }
+  fq.x0 = qp.x0;
+  rtoc::RiccatiIpm<double, 3, 2, 1, 12> fixed(tight());
+  ASSERT_EQ(fixed.solve(fq).status, Status::Success);
+  EXPECT_LE(max_diff_solvers(ric, fixed), 1e-10);
+}
+
 TEST(RiccatiIpmConstrained, TerminalBoxIsReachedAndMatchesDense) {
   // Double integrator (h = 0.1) steered from (1, 0) into the terminal box |x_N| <= 0.01,
   // with |u| <= 2 and a cost that alone would not get there in N = 20 steps.
@@ -785,6 +823,34 @@ TEST_F(RiccatiIpmRejects, AsymmetricWeight) {
   bad[1].Q(0, 1) += 1e-3;
   expect_status(bad, Status::InvalidInput);
 }
+// Time-invariant weights: validate() passes a Q_k or R_k that repeats Q_{k-1}, R_{k-1} bit
+// for bit without its own symmetry test. One entry changed anywhere (an asymmetry of
+// 1e-9 relative, above the test's 1e3 eps) must still be seen, at the first repeated, a
+// middle and the last stage; and a NaN in a repeated matrix (a different bit pattern).
+TEST_F(RiccatiIpmRejects, AsymmetryInARepeatedWeightMatrix) {
+  DynQp ti = qp;
+  for (Index k = 1; k <= ti.horizon(); ++k) {
+    ti[k].Q = ti[0].Q;
+    if (k < ti.horizon()) ti[k].R = ti[0].R;
+  }
+  ASSERT_EQ(solver.solve(ti).status, Status::Success);
+  const Kept good = snapshot(solver);
+  const Index n = ti.horizon();
+  for (const Index k : {Index(1), n / 2, n}) {
+    for (int kind = 0; kind < 2; ++kind) {
+      DynQp bad = ti;
+      bad[k].Q(0, 1) += kind == 0 ? 1e-9 * bad[k].Q.cwiseAbs().maxCoeff() : std::numeric_limits<double>::quiet_NaN();
+      EXPECT_EQ(solver.solve(bad).status, Status::InvalidInput) << "Q stage " << k << " kind " << kind;
+      EXPECT_TRUE(unchanged(solver, good));
+      if (k == n) continue;
+      bad = ti;
+      bad[k].R(1, 0) += kind == 0 ? 1e-9 * bad[k].R.cwiseAbs().maxCoeff() : std::numeric_limits<double>::quiet_NaN();
+      EXPECT_EQ(solver.solve(bad).status, Status::InvalidInput) << "R stage " << k << " kind " << kind;
+      EXPECT_TRUE(unchanged(solver, good));
+    }
+  }
+}
+
 // Every non-finite kind in the weight matrices, on and off the diagonal (an off-diagonal
 // pair set symmetrically, so that only the finiteness test can reject it: Inf - Inf is
 // NaN, which a maximum may drop), running and terminal stages.

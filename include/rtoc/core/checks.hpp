@@ -7,7 +7,9 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <type_traits>
 
 #include "rtoc/core/status.hpp"
 #include "rtoc/core/types.hpp"
@@ -23,6 +25,17 @@ bool all_finite(const Eigen::DenseBase<Derived>& m) noexcept {
   // (Eigen's allFinite() is x - x == 0, which -ffinite-math-only folds to true.)
   using S = typename Derived::Scalar;
   return (m.derived().array() * S(0)).sum() == S(0);
+}
+
+/// \brief True when `a` and `b` have the same size and the same bytes (contiguous storage:
+/// plain matrices and vectors). Bitwise, so a NaN equals the same NaN and -0 differs from
+/// +0: anything computed from one gives bit for bit what it gives from the other.
+/// (memcmp stops at the first differing bytes: cheap on data that differs early.)
+template <typename D1, typename D2>
+bool same_bits(const Eigen::PlainObjectBase<D1>& a, const Eigen::PlainObjectBase<D2>& b) noexcept {
+  static_assert(std::is_same<typename D1::Scalar, typename D2::Scalar>::value, "same_bits: scalar types differ");
+  if (a.rows() != b.rows() || a.cols() != b.cols()) return false;
+  return a.size() == 0 || std::memcmp(a.data(), b.data(), sizeof(typename D1::Scalar) * size_t(a.size())) == 0;
 }
 
 /// \brief True when no entry of `m` is NaN (infinities allowed, e.g. for bounds).

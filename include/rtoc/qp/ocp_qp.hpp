@@ -170,14 +170,18 @@ struct OcpQp {
       const Stage& s = stage[size_t(k)];
       const bool term = (k == n_);
       // (is_symmetric is also false for a non-finite matrix: Q and R are not tested twice.)
-      if (!all_finite(s.q) || !is_symmetric(s.Q)) return Status::InvalidInput;
+      // Time-invariant weights, Q_k bit for bit Q_{k-1}, pass the test Q_{k-1} passed: the
+      // byte comparison reads each entry once, the symmetry test reads the matrix and its
+      // transpose through a stack copy (0.7 us of a 11 us unconstrained 12 x 4, N = 20 solve).
+      const Stage* prev = k > 0 ? &stage[size_t(k - 1)] : nullptr;
+      if (!all_finite(s.q) || !((prev && same_bits(s.Q, prev->Q)) || is_symmetric(s.Q))) return Status::InvalidInput;
       if (!all_finite(s.C) || !bounds_ok(s.lg, s.ug, inf)) return Status::InvalidInput;
       if (!bounds_ok(s.lbx, s.ubx, inf)) return Status::InvalidInput;
       if (!penalty_ok(s.zl) || !penalty_ok(s.zu) || !penalty_ok(s.Zl) || !penalty_ok(s.Zu))
         return Status::InvalidInput;
       if (term) continue;
       if (!all_finite(s.A) || !all_finite(s.B) || !all_finite(s.b)) return Status::InvalidInput;
-      if (!all_finite(s.S) || !all_finite(s.r) || !is_symmetric(s.R))
+      if (!all_finite(s.S) || !all_finite(s.r) || !((prev && same_bits(s.R, prev->R)) || is_symmetric(s.R)))
         return Status::InvalidInput;
       if (!all_finite(s.D) || !bounds_ok(s.lbu, s.ubu, inf)) return Status::InvalidInput;
     }

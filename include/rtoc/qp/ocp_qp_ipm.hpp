@@ -602,8 +602,10 @@ class OcpQpIpm {
       if (!term) {
         stat = std::max(stat, Scalar(s.r.template lpNorm<Eigen::Infinity>()));
         eq = std::max(eq, Scalar(s.b.template lpNorm<Eigen::Infinity>()));
-        w.at = s.A.transpose();
-        w.bt = s.B.transpose();
+        // Time-invariant dynamics (A_k, B_k bit for bit those of stage k - 1): the transposes
+        // of stage k - 1 copied, a contiguous copy instead of a transpose entry by entry.
+        if (k > 0 && same_bits(s.A, qp[k - 1].A)) w.at = work_[idx(k - 1)].at; else w.at = s.A.transpose();
+        if (k > 0 && same_bits(s.B, qp[k - 1].B)) w.bt = work_[idx(k - 1)].bt; else w.bt = s.B.transpose();
       }
     }
     scale_stat_ = stat;
