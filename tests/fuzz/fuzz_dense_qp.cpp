@@ -16,7 +16,8 @@
 //     ub = -inf, no Hessian), NotPositiveDefinite never for a Hessian with
 //     lambda_min >= 1e-6 lambda_max (and lambda_max >= 1e-290), Infeasible never when no
 //     row has a finite bound or the problem is feasible by construction (z* inside every
-//     constraint by >= 1e-6; equalities through z* only for nv = 1);
+//     constraint by >= 1e-6; equalities through z* only for nv = 1; with a dependency
+//     tolerance above the default only while tol (nc + nv) |C| |z*| < 1e-6);
 //   - Success: finite z, y, w; every row and box side satisfied to the solver's primal
 //     tolerance (n'z - b >= -tol max(1, |b|, |n|_2 |z|_inf)) up to rounding; multiplier
 //     signs (y_i < 0 only with a finite lower side, > 0 only with a finite upper side);
@@ -296,7 +297,16 @@ void check_solve(Qp& qp, const Problem& p, bool with_h, bool& hessian_set, Statu
     bool any_bound = false;
     for (Index i = 0; i < p.lb.size(); ++i) any_bound = any_bound || p.lb(i) > -kInf || p.ub(i) < kInf;
     FUZZ_CHECK(any_bound, "Infeasible with a box only");
-    FUZZ_CHECK(!p.feasible_by_construction, "Infeasible, but z* is feasible by construction");
+    // A dependency tolerance looser than the default is documented to decide a row within
+    // it of the active rows' span on that span: its bound is then judged through the
+    // combination, off by up to tol |n| |x|, which can exceed z*'s 1e-6 margin (seen:
+    // tol = 7.6e-7, C with a singular value 1e-7 of its largest, H ~ 1e-7 so |H^{-1} g| ~
+    // 1e10). The invariant holds where that reach, at the scale of z*, is below the margin.
+    const double dtol = qp.settings().dependency_tolerance;
+    const double dreach = dtol * double(p.lb.size() + p.g.size()) * std::max(1.0, rtoc_fuzz::max_abs(p.c)) *
+                          std::max(1.0, rtoc_fuzz::max_abs(p.zstar));
+    if (!(dtol > 1e4 * kEps && dreach >= 1e-6))
+      FUZZ_CHECK(!p.feasible_by_construction, "Infeasible, but z* is feasible by construction");
   }
   if (s == Status::Success) {
     check_success(qp, p, ratio);
