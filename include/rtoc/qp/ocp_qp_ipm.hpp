@@ -548,33 +548,25 @@ class OcpQpIpm {
       const auto& s = qp[k];
       Work& w = work_[idx(k)];
       const bool term = (k == n_);
-      // A stage with no finite side on its active rows lists no row: its masks and
-      // sanitised bounds are all zero, without the row-by-row scan.
-      bool any = false;
-      if (!(k == 0 && qp.x0_fixed)) any = ((s.lbx.array() > -inf) || (s.ubx.array() < inf)).any();
-      if (!term) any = any || ((s.lbu.array() > -inf) || (s.ubu.array() < inf)).any();
-      if constexpr (NG != 0) any = any || ((s.lg.array() > -inf) || (s.ug.array() < inf)).any();
+      // Rows are scanned one by one only in the blocks (x, u, general) that have a finite
+      // side on an active row: the others keep all-zero masks and sanitised bounds (a
+      // stage with input bounds only, the common MPC case, scans nu rows, not nx + nu).
+      bool any_x = false, any_u = false, any_g = false;
+      if (!(k == 0 && qp.x0_fixed)) any_x = ((s.lbx.array() > -inf) || (s.ubx.array() < inf)).any();
+      if (!term) any_u = ((s.lbu.array() > -inf) || (s.ubu.array() < inf)).any();
+      if constexpr (NG != 0) any_g = ((s.lg.array() > -inf) || (s.ug.array() < inf)).any();
       w.nrows = 0;
-      if (!any) {
-        w.ml.setZero();
-        w.mu.setZero();
-        w.msl.setZero();
-        w.msu.setZero();
-        w.lb.setZero();
-        w.ub.setZero();
-      } else {
-        w.lb.head(nx_) = s.lbx;
-        w.ub.head(nx_) = s.ubx;
-        w.lb.segment(nx_, nu_) = s.lbu;
-        w.ub.segment(nx_, nu_) = s.ubu;
-        w.lb.tail(ng_) = s.lg;
-        w.ub.tail(ng_) = s.ug;
-        for (Index i = 0; i < nx_ + nu_ + ng_; ++i) {
-          bool active = true;
-          if (i < nx_ && k == 0 && qp.x0_fixed) active = false;  // x0 eliminated
-          if (i >= nx_ && i < nx_ + nu_ && term) active = false;  // no inputs at stage N
-          const bool has_l = active && w.lb(i) > -inf;
-          const bool has_u = active && w.ub(i) < inf;
+      w.ml.setZero();
+      w.mu.setZero();
+      w.msl.setZero();
+      w.msu.setZero();
+      w.lb.setZero();
+      w.ub.setZero();
+      const auto scan = [&](Index first, Index count, const auto& lo, const auto& hi) {
+        for (Index j = 0; j < count; ++j) {
+          const Index i = first + j;
+          const bool has_l = lo(j) > -inf;
+          const bool has_u = hi(j) < inf;
           const bool soft_l = has_l && (s.zl(i) > 0 || s.Zl(i) > 0);
           const bool soft_u = has_u && (s.zu(i) > 0 || s.Zu(i) > 0);
           w.ml(i) = has_l ? Scalar(1) : Scalar(0);
@@ -582,15 +574,22 @@ class OcpQpIpm {
           w.msl(i) = soft_l ? Scalar(1) : Scalar(0);
           w.msu(i) = soft_u ? Scalar(1) : Scalar(0);
           if (has_l || has_u) w.rows(w.nrows++) = i;
-          if (!has_l) w.lb(i) = 0;
-          if (!has_u) w.ub(i) = 0;
-          if (has_l) ineq = std::max(ineq, Scalar(std::abs(w.lb(i))));
-          if (has_u) ineq = std::max(ineq, Scalar(std::abs(w.ub(i))));
+          if (has_l) {
+            w.lb(i) = lo(j);
+            ineq = std::max(ineq, Scalar(std::abs(lo(j))));
+          }
+          if (has_u) {
+            w.ub(i) = hi(j);
+            ineq = std::max(ineq, Scalar(std::abs(hi(j))));
+          }
           m_ += Index(has_l) + Index(has_u) + Index(soft_l) + Index(soft_u);
           if (soft_l) stat = std::max(stat, Scalar(s.zl(i)));
           if (soft_u) stat = std::max(stat, Scalar(s.zu(i)));
         }
-      }
+      };
+      if (any_x) scan(0, nx_, s.lbx, s.ubx);
+      if (any_u) scan(nx_, nu_, s.lbu, s.ubu);
+      if (any_g) scan(nx_ + nu_, ng_, s.lg, s.ug);
       w.gmax = Scalar(1);
       if constexpr (NG != 0) {
         if (ng_ > 0) {
