@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <type_traits>
@@ -34,8 +35,23 @@ bool all_finite(const Eigen::DenseBase<Derived>& m) noexcept {
 template <typename D1, typename D2>
 bool same_bits(const Eigen::PlainObjectBase<D1>& a, const Eigen::PlainObjectBase<D2>& b) noexcept {
   static_assert(std::is_same<typename D1::Scalar, typename D2::Scalar>::value, "same_bits: scalar types differ");
+  using S = typename D1::Scalar;
   if (a.rows() != b.rows() || a.cols() != b.cols()) return false;
-  return a.size() == 0 || std::memcmp(a.data(), b.data(), sizeof(typename D1::Scalar) * size_t(a.size())) == 0;
+  constexpr int n = D1::SizeAtCompileTime;
+  if constexpr (n != Eigen::Dynamic && n <= 256 && sizeof(S) == sizeof(std::uint64_t)) {
+    // Fixed size: the OR of the XORs of the words, a vectorised loop without the call and
+    // the byte-granular tail handling of memcmp (no early exit: 144 doubles in ~20 cycles).
+    std::uint64_t diff = 0;
+    for (int i = 0; i < n; ++i) {
+      std::uint64_t x, y;
+      std::memcpy(&x, a.data() + i, sizeof x);
+      std::memcpy(&y, b.data() + i, sizeof y);
+      diff |= x ^ y;
+    }
+    return diff == 0;
+  } else {
+    return a.size() == 0 || std::memcmp(a.data(), b.data(), sizeof(S) * size_t(a.size())) == 0;
+  }
 }
 
 /// \brief True when no entry of `m` is NaN (infinities allowed, e.g. for bounds).
