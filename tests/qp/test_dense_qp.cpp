@@ -351,7 +351,12 @@ TEST(DenseQp, FlatHessianPastNearlyParallelRowsMatchesExactKkt) {
   Vx zlb(6), zub(6);
   zlb << -6.6597392589608599, -kInf, -kInf, -kInf, -6.8600292194399941, -7.0588237176470585;
   zub << 1.4579081763332566, kInf, 6.0102942426470589, kInf, 1.0615398236972613, 1.0588237176470585;
-  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  {
+    rtoc::testing::AllocationScope scope;  // the refinement path allocates nothing either
+    qp.solve(h, g, c, lb, ub, zlb, zub);
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  const auto& info = qp.info();
   ASSERT_EQ(info.status, Status::Success);
   Vx z_ref(6);
   z_ref << 1.4579081763332566, 626.5897448334603, -310.92456049956456, -314.5867257547717, -5.298140187949051,
@@ -423,7 +428,12 @@ TEST(DenseQp, NearlyDependentActiveRowsGetTheMultipliersOfTheFinalPoint) {
       -0.9411764705882355, -0.9411764705882355, -1.1615930418860154;
   zub << 7.1764705882352935, 7.144884412909132, 7.1764705882352935,
       7.1764705882352935, 6.9420920119020364, 6.4705882352941169;
-  const auto& info = qp.solve(h, g, c, lb, ub, zlb, zub);
+  {
+    rtoc::testing::AllocationScope scope;
+    qp.solve(h, g, c, lb, ub, zlb, zub);
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  const auto& info = qp.info();
   ASSERT_EQ(info.status, Status::Success);
   const double x_ref[6] = {1.249999999999999, 0.0, 0.0, -0.9411764705882355, 0.09805253134217647, -1.1615930418860154};
   for (int i = 0; i < 6; ++i) EXPECT_NEAR(qp.solution()(i), x_ref[i], 1e-8) << "x_" << i;

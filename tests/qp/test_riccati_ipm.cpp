@@ -469,6 +469,15 @@ TEST(RiccatiIpmConstrained, MatchesDenseKktBaselineOnRandomFeasibleProblems) {
   }
 }
 
+// `ric` solves `qp` at the tight tolerances, as does a dense-KKT baseline of the same
+// sizes: both Success, solutions within 1e-8 (the cross-backend tolerance above).
+void expect_matches_dense(DynIpm& ric, const DynQp& qp) {
+  DynDense dense(tight(), qp.horizon(), qp.nx(), qp.nu(), qp.ng());
+  ASSERT_EQ(ric.solve(qp).status, Status::Success);
+  ASSERT_EQ(dense.solve(qp).status, Status::Success);
+  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+}
+
 TEST(RiccatiIpmConstrained, TimeVaryingDataMatchesDenseBaseline) {
   // Stage data differ per stage (fill_random draws A_k, B_k, Q_k, ... independently); the
   // recursion must read stage k's data at stage k. A time-invariant solve of the same
@@ -478,10 +487,7 @@ TEST(RiccatiIpmConstrained, TimeVaryingDataMatchesDenseBaseline) {
   fill_random(qp, gen, true);
   add_feasible_bounds(qp, gen);
   DynIpm ric(tight(), 12, 3, 2, 1);
-  DynDense dense(tight(), 12, 3, 2, 1);
-  ASSERT_EQ(ric.solve(qp).status, Status::Success);
-  ASSERT_EQ(dense.solve(qp).status, Status::Success);
-  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  expect_matches_dense(ric, qp);
   DynQp tiq = qp;
   for (Index k = 1; k <= 12; ++k) tiq[k].A = qp[0].A;
   DynIpm ti(tight(), 12, 3, 2, 1);
@@ -511,10 +517,7 @@ TEST(RiccatiIpmConstrained, PiecewiseConstantDataMatchesDenseBaseline) {
   }
   add_feasible_bounds(qp, gen);
   DynIpm ric(tight(), 12, 3, 2, 1);
-  DynDense dense(tight(), 12, 3, 2, 1);
-  ASSERT_EQ(ric.solve(qp).status, Status::Success);
-  ASSERT_EQ(dense.solve(qp).status, Status::Success);
-  EXPECT_LE(max_diff_solvers(ric, dense), 1e-8);
+  expect_matches_dense(ric, qp);
   rtoc::OcpQp<double, 3, 2, 1, 12> fq;
   for (Index k = 0; k <= 12; ++k) {
     auto& f = fq[k];

@@ -716,11 +716,12 @@ class DenseQp {
   /// eps |J2|^2 |H x + g| instead of the rounding of the whole path of partial steps from
   /// x0 = -H^{-1} g, which the dual steps do not correct; and a row taken as dependent
   /// (|J2'n| <= tol |J'n|) had its primal step z = J2 J2'n dropped and its dual step taken
-  /// as if n were in the span of N, an error of t |H z| <= t tol |n|-ish in stationarity
-  /// for a step length t. fuzz_dense_qp, tol = 5.2e-7: H = diag(1e-3 x 5, 7.6), |x0| = 1e4,
-  /// x 8e-5 off along the active set, stationarity 6e-4 -> 3e-12; tol = 1.5e-7, six
-  /// active constraints of six variables, multipliers ~4e5 on three nearly dependent rows:
-  /// stationarity 0.39 with the multipliers of the dual steps. The new multipliers are
+  /// as if n were in the span of N, an error of t |H z| in stationarity for a step length t
+  /// (|H z| is the residual of n in that span, up to tol times the row scale).
+  /// fuzz_dense_qp, tol = 5.2e-7: H = diag(1e-3 x 5, 7.6), |x0| = 1e4, x 8e-5 off along the
+  /// active set, stationarity 6e-4 -> 3e-12; tol = 1.5e-7, six active constraints of six
+  /// variables, three nearly dependent rows with multipliers ~2e5: the dual steps' ones a
+  /// factor of two off, stationarity 0.39 -> 4e-9. The new multipliers are
   /// taken only when every inequality's stays >= 0 (else the dual steps' ones stand).
   /// Returns true when x changed (x unchanged when q = n or the step is not finite).
   bool refine_stationarity(const VarVec& g) {
