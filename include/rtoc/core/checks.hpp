@@ -31,7 +31,8 @@ bool all_finite(const Eigen::DenseBase<Derived>& m) noexcept {
 /// \brief True when `a` and `b` have the same size and the same bytes (contiguous storage:
 /// plain matrices and vectors). Bitwise, so a NaN equals the same NaN and -0 differs from
 /// +0: anything computed from one gives bit for bit what it gives from the other.
-/// (memcmp stops at the first differing bytes: cheap on data that differs early.)
+/// Fixed sizes up to 256 entries: a branch-free loop over all words; otherwise memcmp,
+/// which stops at the first differing bytes.
 template <typename D1, typename D2>
 bool same_bits(const Eigen::PlainObjectBase<D1>& a, const Eigen::PlainObjectBase<D2>& b) noexcept {
   static_assert(std::is_same<typename D1::Scalar, typename D2::Scalar>::value, "same_bits: scalar types differ");
