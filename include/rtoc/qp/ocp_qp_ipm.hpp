@@ -201,8 +201,8 @@ struct OcpIpmIterate {
 template <typename Scalar, int NX, int NU, int NG>
 struct OcpIpmWork {
   static constexpr int NC = ocp_rows(NX, NU, NG);
-  SqMat<Scalar, NX> at;                             // A'
-  Mat<Scalar, NU, NX> bt;                           // B'
+  SqMat<Scalar, NX> at;                             // A' (filled at stage a_src only, see transposed_a)
+  Mat<Scalar, NU, NX> bt;                           // B' (filled at stage b_src only)
   Vec<Scalar, NX> wx, hx, rx, rb, dx, dpi, cx;
   Vec<Scalar, NU> wu, hu, ru, du, cu;
   Vec<Scalar, NG> wg, hg, vg;                       // hg, vg: general-row scratch
@@ -213,6 +213,7 @@ struct OcpIpmWork {
   Vec<Scalar, NC> dlam_l, dlam_u, dt_l, dt_u, ds_l, ds_u, dls_l, dls_u;
   Eigen::Matrix<Index, NC, 1> rows;  // the first nrows entries: rows with a finite side
   Index nrows = 0;
+  Index a_src = 0, b_src = 0;        // stages whose at, bt hold A_k', B_k' (setup())
   Scalar gmax = 1;                   // max(1, |C|, |D|) (rounding floor of stationarity)
   OcpIpmWork(Index nx = (NX == Dynamic ? 0 : NX), Index nu = (NU == Dynamic ? 0 : NU),
              Index ng = (NG == Dynamic ? 0 : NG))
@@ -227,6 +228,19 @@ struct OcpIpmWork {
         rows(Eigen::Matrix<Index, NC, 1>::Zero(nx + nu + ng)) {}
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
+
+/// A_k' and B_k' of stage k (k < N). setup() transposes A_k (B_k) only where it differs
+/// bit for bit from A_{k-1} (B_{k-1}); a stage in a run of repeated A reads the transpose
+/// of the run's first stage, which stays in the first-level cache along the run instead of
+/// a copy per stage being written and read back.
+template <class WorkArray>
+const auto& transposed_a(const WorkArray& work, Index k) {
+  return work[size_t(work[size_t(k)].a_src)].at;
+}
+template <class WorkArray>
+const auto& transposed_b(const WorkArray& work, Index k) {
+  return work[size_t(work[size_t(k)].b_src)].bt;
+}
 
 /// Backends with `solve(qp, work, x0_fixed, before, after)` call `before(k)` (k = N..0)
 /// just before reading stage k's right-hand side and `after(k)` (k = 0..N) once dx_k, du_k
@@ -552,9 +566,14 @@ class OcpQpIpm {
       // side on an active row: the others keep all-zero masks and sanitised bounds (a
       // stage with input bounds only, the common MPC case, scans nu rows, not nx + nu).
       bool any_x = false, any_u = false, any_g = false;
-      if (!(k == 0 && qp.x0_fixed)) any_x = ((s.lbx.array() > -inf) || (s.ubx.array() < inf)).any();
-      if (!term) any_u = ((s.lbu.array() > -inf) || (s.ubu.array() < inf)).any();
-      if constexpr (NG != 0) any_g = ((s.lg.array() > -inf) || (s.ug.array() < inf)).any();
+      // (A finite side exists exactly when max lb > -inf or min ub < inf: validate() has
+      // excluded NaN, and the two reductions are vectorised, unlike an any() of comparisons.)
+      const auto finite_side = [inf](const auto& lo, const auto& hi) {
+        return lo.size() > 0 && (Scalar(lo.maxCoeff()) > -inf || Scalar(hi.minCoeff()) < inf);
+      };
+      if (!(k == 0 && qp.x0_fixed)) any_x = finite_side(s.lbx, s.ubx);
+      if (!term) any_u = finite_side(s.lbu, s.ubu);
+      if constexpr (NG != 0) any_g = finite_side(s.lg, s.ug);
       w.nrows = 0;
       w.ml.setZero();
       w.mu.setZero();
@@ -601,10 +620,20 @@ class OcpQpIpm {
       if (!term) {
         stat = std::max(stat, Scalar(s.r.template lpNorm<Eigen::Infinity>()));
         eq = std::max(eq, Scalar(s.b.template lpNorm<Eigen::Infinity>()));
-        // Time-invariant dynamics (A_k, B_k bit for bit those of stage k - 1): the transposes
-        // of stage k - 1 copied, a contiguous copy instead of a transpose entry by entry.
-        if (k > 0 && same_bits(s.A, qp[k - 1].A)) w.at = work_[idx(k - 1)].at; else w.at = s.A.transpose();
-        if (k > 0 && same_bits(s.B, qp[k - 1].B)) w.bt = work_[idx(k - 1)].bt; else w.bt = s.B.transpose();
+        // Time-invariant dynamics (A_k, B_k bit for bit those of stage k - 1): stage k reads
+        // the transposes of stage k - 1's source (detail::transposed_a), none is copied.
+        if (k > 0 && same_bits(s.A, qp[k - 1].A)) {
+          w.a_src = work_[idx(k - 1)].a_src;
+        } else {
+          w.a_src = k;
+          w.at = s.A.transpose();
+        }
+        if (k > 0 && same_bits(s.B, qp[k - 1].B)) {
+          w.b_src = work_[idx(k - 1)].b_src;
+        } else {
+          w.b_src = k;
+          w.bt = s.B.transpose();
+        }
       }
     }
     scale_stat_ = stat;
@@ -946,7 +975,7 @@ class OcpQpIpm {
       w.cx.noalias() += s.C.transpose() * w.vg;
     }
     if (k > 0) w.cx -= iterate(k - 1).pi;
-    if (k < n_) kernels::matvec<true>(w.cx, w.at, z.pi);
+    if (k < n_) kernels::matvec<true>(w.cx, detail::transposed_a(work_, k), z.pi);
   }
 
   /// Product part of stage k's residuals: rx, ru, rb and their terms for the rounding
@@ -965,7 +994,7 @@ class OcpQpIpm {
       mul_add(w.hx, s.S.transpose(), z.u);
       w.cu = z.lam_u.segment(nx_, nu_) - z.lam_l.segment(nx_, nu_);
       if constexpr (NG != 0) w.cu.noalias() += s.D.transpose() * w.vg;
-      kernels::matvec<true>(w.cu, w.bt, z.pi);
+      kernels::matvec<true>(w.cu, detail::transposed_b(work_, k), z.pi);
       mul(w.hu, s.R, z.u);
       mul_add(w.hu, s.S, z.x);
       w.ru = w.cu + w.hu + s.r;

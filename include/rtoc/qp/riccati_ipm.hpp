@@ -64,7 +64,7 @@ class RiccatiBackend {
   using StateMat = SqMat<Scalar, NX>;                      ///< nx x nx
 
   /// Per-stage factor data (names of the file comment's math-to-code map).
-  /// `kt` is K' stored column-major, like A' and B' (`Work::at`, `bt`, set once per solve by
+  /// `kt` is K' stored column-major, like A' and B' (`detail::transposed_a`, `transposed_b`, set once per solve by
   /// the IPM): the recursion multiplies by them from the left, and a transposed view there
   /// makes a small fixed-size product a dot product per coefficient (4 x 4: 2.5x slower
   /// than with the explicit transpose).
@@ -119,39 +119,50 @@ class RiccatiBackend {
       const Work& w = work[size_t(k)];
       StageFactor& f = f_[size_t(k)];
       const StateMat& P1 = f_[size_t(k + 1)].P;
+      const auto& at = detail::transposed_a(work, k);
+      const auto& bt = detail::transposed_b(work, k);
       const bool last = keep_last && k == n_ - 1;
-      if (!last || !last_kept_) {
-        kernels::product<false>(f.pa, P1, s.A);
-        kernels::product<false>(f.pb, P1, s.B);
-      }
+      // Re = Rt + B'PB first and its L D L' factorisation (a chain of divisions) issued
+      // before PA: PA does not depend on it, so the processor overlaps the two (the
+      // factorisation on the recursion's critical path, PA off it).
+      const bool fresh = !last || !last_kept_;
+      if (fresh) kernels::product<false>(f.pb, P1, s.B);
       f.re = s.R;
       f.re.diagonal() += w.wu;
       f.re.diagonal().array() += reg;
-      f.ge = s.S;
       if (last) {
         if (!last_kept_) {
           last_bpb_.setZero();
-          kernels::product<true>(last_bpb_, w.bt, f.pb);
-          last_bpa_.setZero();
-          kernels::product<true>(last_bpa_, w.bt, f.pa);
-          last_apa_.setZero();
-          if (!(k == 0 && x0_fixed)) kernels::product_lower(last_apa_, w.at, f.pa);
-          last_kept_ = true;
+          kernels::product<true>(last_bpb_, bt, f.pb);
         }
         f.re += last_bpb_;
-        f.ge += last_bpa_;
       } else {
-        kernels::product<true>(f.re, w.bt, f.pb);
-        kernels::product<true>(f.ge, w.bt, f.pa);
+        kernels::product<true>(f.re, bt, f.pb);
       }
       if constexpr (NG != 0) {
         if (qp.ng() > 0) {
           gd_ = w.wg.asDiagonal() * s.D;
           mul_add(f.re, s.D.transpose(), gd_);
-          mul_add(f.ge, gd_.transpose(), s.C);
         }
       }
       if (!ldlt_in_place(f.re, f.rd)) return Status::NotPositiveDefinite;
+      if (fresh) kernels::product<false>(f.pa, P1, s.A);
+      f.ge = s.S;
+      if (last) {
+        if (!last_kept_) {
+          last_bpa_.setZero();
+          kernels::product<true>(last_bpa_, bt, f.pa);
+          last_apa_.setZero();
+          if (!(k == 0 && x0_fixed)) kernels::product_lower(last_apa_, at, f.pa);
+          last_kept_ = true;
+        }
+        f.ge += last_bpa_;
+      } else {
+        kernels::product<true>(f.ge, bt, f.pa);
+      }
+      if constexpr (NG != 0) {
+        if (qp.ng() > 0) mul_add(f.ge, gd_.transpose(), s.C);
+      }
       // K' = -Ge' Re^-1 by column operations on the nx-long columns of K' (the row
       // operations of K = -Re^-1 Ge would run along its short columns).
       f.kt = -f.ge.transpose();
@@ -162,7 +173,7 @@ class RiccatiBackend {
       f.P.diagonal() += w.wx;
       add_general(s.C, w.wg, f.P);
       // A'PA and K'Ge = Ge'K = -Ge' Re^-1 Ge are symmetric: lower triangle only, mirrored.
-      if (last) f.P += last_apa_; else kernels::product_lower(f.P, w.at, f.pa);
+      if (last) f.P += last_apa_; else kernels::product_lower(f.P, at, f.pa);
       kernels::product_lower(f.P, f.kt, f.ge);
       kernels::mirror_lower(f.P);
     }
@@ -198,12 +209,12 @@ class RiccatiBackend {
       f.w = f1.p;
       kernels::matvec<true>(f.w, f1.P, w.rb);
       f.g = w.hu;
-      kernels::matvec<true>(f.g, w.bt, f.w);
+      kernels::matvec<true>(f.g, detail::transposed_b(work, k), f.w);
       f.kff = -f.g;
       ldlt_solve_in_place(f.re, f.rd, f.kff);
       if (k == 0 && x0_fixed) break;
       f.p = w.hx;
-      kernels::matvec<true>(f.p, w.at, f.w);
+      kernels::matvec<true>(f.p, detail::transposed_a(work, k), f.w);
       kernels::matvec<true>(f.p, f.kt, f.g);
     }
     Work& w0 = work[0];
