@@ -879,6 +879,89 @@ TEST_F(RiccatiIpmRejects, NegativeSoftPenalty) {
   bad[1].Zu(0) = -1;
   expect_status(bad, Status::InvalidInput);
 }
+// validate() tests a bound pair through d = ub - lb (NaN-propagating minimum >= 0) and the
+// soft penalties through vector reductions; the reference here is the entrywise definition
+// of the OcpQp documentation: lb <= ub, lb != +inf, ub != -inf, no NaN; 0 <= z < +inf.
+// Every pair of special values (signed zeros, the smallest subnormal, neighbours one ulp
+// apart, overflowing differences, infinities, NaN) in every bound block (x, u, general)
+// and every value in each penalty vector, at a middle and the terminal stage, fixed and
+// Dynamic sizes, double and float. Exact: both sides are predicates, nothing is rounded.
+template <typename S, typename Qp>
+void expect_bounds_and_penalties_match_definition(Qp base, const char* label) {
+  const S inf = std::numeric_limits<S>::infinity(), nan = std::numeric_limits<S>::quiet_NaN();
+  const S big = std::numeric_limits<S>::max(), tiny = std::numeric_limits<S>::denorm_min();
+  const S values[] = {-inf, -big, S(-1), -tiny, S(-0.0), S(0), tiny, S(1), std::nextafter(S(1), S(2)), big, inf, nan};
+  ASSERT_EQ(base.validate(), Status::Success) << label;
+  const auto bound_ok = [&](S l, S u) { return l <= u && l != inf && u != -inf; };
+  const auto penalty_ok = [&](S z) { return std::isfinite(z) && z >= S(0); };
+  int cases = 0;
+  for (const Index k : {Index(1), base.horizon()}) {
+    for (int block = 0; block < 3; ++block) {
+      if (k == base.horizon() && block == 1) continue;  // no input bounds at stage N
+      for (const bool first : {true, false}) {  // first or last entry of the block
+        for (const S l : values) {
+          for (const S u : values) {
+            Qp q = base;
+            auto& st = q[k];
+            Index i = 0;
+            const auto set = [&](auto& lo, auto& hi) {
+              i = first ? 0 : lo.size() - 1;
+              lo(i) = l;
+              hi(i) = u;
+            };
+            if (block == 0) set(st.lbx, st.ubx);
+            if (block == 1) set(st.lbu, st.ubu);
+            if (block == 2) set(st.lg, st.ug);
+            EXPECT_EQ(q.validate() == Status::Success, bound_ok(l, u))
+                << label << " stage " << k << " block " << block << " entry " << i << " lb " << l << " ub " << u;
+            ++cases;
+          }
+        }
+      }
+    }
+    for (int which = 0; which < 4; ++which) {
+      for (const S z : values) {
+        Qp q = base;
+        auto& st = q[k];
+        auto& v = which == 0 ? st.zl : which == 1 ? st.zu : which == 2 ? st.Zl : st.Zu;
+        v(v.size() - 1) = z;
+        EXPECT_EQ(q.validate() == Status::Success, penalty_ok(z))
+            << label << " stage " << k << " penalty " << which << " value " << z;
+        ++cases;
+      }
+    }
+  }
+  // Large finite penalties on every side: their sum overflows, each one is valid.
+  Qp q = base;
+  for (Index k = 0; k <= q.horizon(); ++k) {
+    q[k].zl.setConstant(big);
+    q[k].zu.setConstant(big);
+    q[k].Zl.setConstant(big);
+    q[k].Zu.setConstant(big);
+  }
+  EXPECT_EQ(q.validate(), Status::Success) << label;
+  // Stage 1: three blocks, 12 x 12 pairs at two entries, and four penalties of 12 values;
+  // stage N: two blocks.
+  EXPECT_EQ(cases, (3 * 288 + 4 * 12) + (2 * 288 + 4 * 12)) << label;
+}
+
+TEST(OcpQpValidate, BoundsAndPenaltiesMatchTheEntrywiseDefinition) {
+  DynQp dyn{4, 3, 2, 1};
+  std::mt19937 gen(21);
+  fill_random(dyn, gen);
+  expect_bounds_and_penalties_match_definition<double>(dyn, "double Dynamic");
+  rtoc::OcpQp<double, 3, 2, 1, 4> fixed;
+  rtoc::OcpQp<float, 3, 2, 1, 4> single;
+  for (Index k = 0; k <= 4; ++k) {
+    fixed[k].A = dyn[k].A; fixed[k].B = dyn[k].B; fixed[k].Q = dyn[k].Q; fixed[k].R = dyn[k].R;
+    fixed[k].S = dyn[k].S; fixed[k].C = dyn[k].C; fixed[k].D = dyn[k].D;
+    single[k].A = dyn[k].A.cast<float>(); single[k].B = dyn[k].B.cast<float>();
+    single[k].Q = dyn[k].Q.cast<float>(); single[k].R = dyn[k].R.cast<float>();
+  }
+  expect_bounds_and_penalties_match_definition<double>(fixed, "double fixed");
+  expect_bounds_and_penalties_match_definition<float>(single, "float fixed");
+}
+
 TEST_F(RiccatiIpmRejects, NonFiniteFixedInitialState) {
   DynQp bad = qp;
   bad.x0(1) = std::numeric_limits<double>::quiet_NaN();

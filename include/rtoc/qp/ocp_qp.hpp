@@ -164,7 +164,6 @@ struct OcpQp {
   ///         not finite, or (x0 fixed) x0 is not finite; Success otherwise.
   ///         Definiteness is not checked here: the solver reports NotPositiveDefinite.
   RTOC_FLATTEN Status validate() const {
-    const Scalar inf = std::numeric_limits<Scalar>::infinity();
     if (x0_fixed && !all_finite(x0)) return Status::InvalidInput;
     for (Index k = 0; k <= n_; ++k) {
       const Stage& s = stage[size_t(k)];
@@ -175,15 +174,14 @@ struct OcpQp {
       // transpose through a stack copy (0.7 us of a 11 us unconstrained 12 x 4, N = 20 solve).
       const Stage* prev = k > 0 ? &stage[size_t(k - 1)] : nullptr;
       if (!all_finite(s.q) || !((prev && same_bits(s.Q, prev->Q)) || is_symmetric(s.Q))) return Status::InvalidInput;
-      if (!all_finite(s.C) || !bounds_ok(s.lg, s.ug, inf)) return Status::InvalidInput;
-      if (!bounds_ok(s.lbx, s.ubx, inf)) return Status::InvalidInput;
-      if (!penalty_ok(s.zl) || !penalty_ok(s.zu) || !penalty_ok(s.Zl) || !penalty_ok(s.Zu))
-        return Status::InvalidInput;
+      if (!all_finite(s.C) || !bounds_ok(s.lg, s.ug)) return Status::InvalidInput;
+      if (!bounds_ok(s.lbx, s.ubx)) return Status::InvalidInput;
+      if (!penalties_ok(s)) return Status::InvalidInput;
       if (term) continue;
       if (!all_finite(s.A) || !all_finite(s.B) || !all_finite(s.b)) return Status::InvalidInput;
       if (!all_finite(s.S) || !all_finite(s.r) || !((prev && same_bits(s.R, prev->R)) || is_symmetric(s.R)))
         return Status::InvalidInput;
-      if (!all_finite(s.D) || !bounds_ok(s.lbu, s.ubu, inf)) return Status::InvalidInput;
+      if (!all_finite(s.D) || !bounds_ok(s.lbu, s.ubu)) return Status::InvalidInput;
     }
     return Status::Success;
   }
@@ -192,14 +190,25 @@ struct OcpQp {
 
  private:
   // Counts of passing entries (reductions without a branch per entry, see all_finite).
+  // lb <= ub, lb != +inf, ub != -inf and no NaN hold exactly when d = ub - lb has no NaN
+  // and no entry below zero: +inf - +inf and -inf - -inf are NaN, a finite ub against
+  // lb = +inf or a finite lb against ub = -inf gives -inf, and the difference of two
+  // distinct floating-point numbers is never zero (gradual underflow). One vectorised
+  // NaN-propagating minimum (a count of three comparisons ran entry by entry).
   template <typename V>
-  static bool bounds_ok(const V& lb, const V& ub, Scalar inf) {
-    // lb <= ub is false for a NaN on either side.
-    return ((lb.array() <= ub.array()) && (lb.array() != inf) && (ub.array() != -inf)).count() == lb.size();
+  static bool bounds_ok(const V& lb, const V& ub) {
+    return lb.size() == 0 || Scalar((ub - lb).array().template minCoeff<Eigen::PropagateNaN>()) >= Scalar(0);
   }
-  template <typename V>
-  static bool penalty_ok(const V& z) {
-    return all_finite(z) && (z.array() >= Scalar(0)).count() == z.size();
+  // zl, zu, Zl, Zu >= 0 and finite in two vectorised reductions: the sum of x * 0 is 0 or
+  // NaN (no overflow, unlike a sum of the penalties), and with every entry finite the
+  // minimum is exact (a count of z >= 0 per vector ran entry by entry, 4 x 16 scalar
+  // comparisons per 12 x 4 stage).
+  static bool penalties_ok(const Stage& s) {
+    if (s.zl.size() == 0) return true;
+    const auto zero = Scalar(0);
+    const Scalar f = (s.zl.array() * zero + s.zu.array() * zero + s.Zl.array() * zero + s.Zu.array() * zero).sum();
+    const Scalar m = s.zl.array().min(s.zu.array()).min(s.Zl.array().min(s.Zu.array())).minCoeff();
+    return f == zero && m >= zero;
   }
   static StageArray<Stage, N> make_stages(Index horizon, Index nx, Index nu, Index ng) {
     if constexpr (N == Dynamic) {
