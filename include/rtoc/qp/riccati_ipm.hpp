@@ -42,6 +42,7 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "rtoc/core/linalg.hpp"
 #include "rtoc/core/small_kernels.hpp"
@@ -293,24 +294,38 @@ class RiccatiBackend {
   // columns: v_ij = A_ij - sum_{p<j} L_ip v_jp, d_j = A_jj - sum_{p<j} L_jp v_jp). Plain
   // loops that the compiler unrolls at fixed sizes (Eigen's LDLT pivots and runs generic
   // blocked code even for a 1 x 1 or 4 x 4 matrix).
+  // At fixed sizes up to 8 the outer loops are expanded at compile time (unroll_and,
+  // unroll): the compiler then unrolls the inner loops, whose bounds become constants, and
+  // the 4 x 4 factorisation of the quadrotor runs without a loop branch or index
+  // arithmetic (the plain loops left the outer loop rolled and its inner loops behind
+  // run-time exits). The factorisation stops at the first rejected pivot either way.
   template <typename M, typename V>
   static bool ldlt_in_place(M& a, V& rd) {
+    constexpr int nf = M::RowsAtCompileTime;
+    if constexpr (nf != Dynamic && nf <= 8) {
+      return unroll_and<nf>([&](Index j) { return ldlt_column(a, rd, j); });
+    } else {
+      for (Index j = 0; j < a.rows(); ++j)
+        if (!ldlt_column(a, rd, j)) return false;
+      return true;
+    }
+  }
+  template <typename M, typename V>
+  static bool ldlt_column(M& a, V& rd, Index j) {
     const Index n = a.rows();
-    for (Index j = 0; j < n; ++j) {
-      const Scalar ajj = a(j, j);
-      Scalar d = ajj;
-      for (Index p = 0; p < j; ++p) d -= a(j, p) * a(p, j);
-      if (!(d > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(ajj)) || !std::isfinite(d))
-        return false;
-      a(j, j) = d;
-      const Scalar r = Scalar(1) / d;
-      rd(j) = r;
-      for (Index i = j + 1; i < n; ++i) {
-        Scalar v = a(i, j);
-        for (Index p = 0; p < j; ++p) v -= a(i, p) * a(p, j);
-        a(j, i) = v;
-        a(i, j) = v * r;
-      }
+    const Scalar ajj = a(j, j);
+    Scalar d = ajj;
+    for (Index p = 0; p < j; ++p) d -= a(j, p) * a(p, j);
+    if (!(d > Scalar(8) * std::numeric_limits<Scalar>::epsilon() * std::abs(ajj)) || !std::isfinite(d))
+      return false;
+    a(j, j) = d;
+    const Scalar r = Scalar(1) / d;
+    rd(j) = r;
+    for (Index i = j + 1; i < n; ++i) {
+      Scalar v = a(i, j);
+      for (Index p = 0; p < j; ++p) v -= a(i, p) * a(p, j);
+      a(j, i) = v;
+      a(i, j) = v * r;
     }
     return true;
   }
@@ -318,11 +333,23 @@ class RiccatiBackend {
   template <typename LM, typename V, typename B>
   static void ldlt_solve_in_place(const LM& l, const V& rd, B& b) {
     const Index n = l.rows();
-    for (Index i = 1; i < n; ++i)
+    const auto forward = [&](Index i) {
       for (Index j = 0; j < i; ++j) b(i) -= l(i, j) * b(j);
-    for (Index i = 0; i < n; ++i) b(i) *= rd(i);
-    for (Index i = n - 2; i >= 0; --i)
+    };
+    const auto backward = [&](Index t) {  // row i = n - 1 - t
+      const Index i = n - 1 - t;
       for (Index j = i + 1; j < n; ++j) b(i) -= l(j, i) * b(j);
+    };
+    constexpr int nf = LM::RowsAtCompileTime;
+    if constexpr (nf != Dynamic && nf <= 8) {
+      unroll<nf>(forward);
+      for (Index i = 0; i < n; ++i) b(i) *= rd(i);
+      unroll<nf>(backward);
+    } else {
+      for (Index i = 0; i < n; ++i) forward(i);
+      for (Index i = 0; i < n; ++i) b(i) *= rd(i);
+      for (Index t = 0; t < n; ++t) backward(t);
+    }
   }
   // X <- X (L D L')^-1: Y L' = X forward over the columns (column j of Y L' is
   // Y_j + sum_{i < j} L_ji Y_i), Z = Y D^-1, then X L = Z backward (column j of X L is
@@ -330,11 +357,40 @@ class RiccatiBackend {
   template <typename LM, typename V, typename XM>
   static void solve_right_in_place(const LM& l, const V& rd, XM& x) {
     const Index n = l.rows();
-    for (Index j = 1; j < n; ++j)
+    const auto forward = [&](Index j) {
       for (Index i = 0; i < j; ++i) x.col(j) -= l(j, i) * x.col(i);
-    for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
-    for (Index j = n - 2; j >= 0; --j)
+    };
+    const auto backward = [&](Index t) {  // column j = n - 1 - t
+      const Index j = n - 1 - t;
       for (Index i = j + 1; i < n; ++i) x.col(j) -= l(i, j) * x.col(i);
+    };
+    constexpr int nf = LM::RowsAtCompileTime;
+    if constexpr (nf != Dynamic && nf <= 8) {
+      unroll<nf>(forward);
+      for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
+      unroll<nf>(backward);
+    } else {
+      for (Index j = 0; j < n; ++j) forward(j);
+      for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
+      for (Index t = 0; t < n; ++t) backward(t);
+    }
+  }
+  // f(0), f(1), ..., f(n - 1) expanded at compile time; unroll_and stops at the first false.
+  template <int n, class F>
+  static void unroll(const F& f) {
+    unroll_seq(f, std::make_integer_sequence<int, n>{});
+  }
+  template <class F, int... I>
+  static void unroll_seq(const F& f, std::integer_sequence<int, I...>) {
+    (f(Index(I)), ...);
+  }
+  template <int n, class F>
+  static bool unroll_and(const F& f) {
+    return unroll_and_seq(f, std::make_integer_sequence<int, n>{});
+  }
+  template <class F, int... I>
+  static bool unroll_and_seq(const F& f, std::integer_sequence<int, I...>) {
+    return (true && ... && f(Index(I)));
   }
   static StageArray<StageFactor, N> make(Index horizon, const StageFactor& proto) {
     if constexpr (N == Dynamic) {
