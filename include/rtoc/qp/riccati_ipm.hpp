@@ -123,9 +123,13 @@ class RiccatiBackend {
       const auto& at = detail::transposed_a(work, k);
       const auto& bt = detail::transposed_b(work, k);
       const bool last = keep_last && k == n_ - 1;
-      // Re = Rt + B'PB first and its L D L' factorisation (a chain of divisions) issued
-      // before PA: PA does not depend on it, so the processor overlaps the two (the
-      // factorisation on the recursion's critical path, PA off it).
+      // Re = Rt + B'PB first. At fixed nx >= 8 its L D L' factorisation (a chain of
+      // divisions) is issued before PA: PA does not depend on it, so the processor overlaps
+      // the two (the factorisation on the recursion's critical path, PA off it). Measured:
+      // the Riccati pass at 12 x 4 6.67 -> 6.40 us, nx 8 and 12 boxed 2-3 % faster; at
+      // 4 x 1 (PA too small to hide anything) the pass went 2.58 -> 2.78 us, so smaller
+      // and run-time sizes factorise after Ge as before.
+      constexpr bool early_factor = (NX != Dynamic && NX >= 8);
       const bool fresh = !last || !last_kept_;
       if (fresh) kernels::product<false>(f.pb, P1, s.B);
       f.re = s.R;
@@ -146,7 +150,9 @@ class RiccatiBackend {
           mul_add(f.re, s.D.transpose(), gd_);
         }
       }
-      if (!ldlt_in_place(f.re, f.rd)) return Status::NotPositiveDefinite;
+      if constexpr (early_factor) {
+        if (!ldlt_in_place(f.re, f.rd)) return Status::NotPositiveDefinite;
+      }
       if (fresh) kernels::product<false>(f.pa, P1, s.A);
       f.ge = s.S;
       if (last) {
@@ -163,6 +169,9 @@ class RiccatiBackend {
       }
       if constexpr (NG != 0) {
         if (qp.ng() > 0) mul_add(f.ge, gd_.transpose(), s.C);
+      }
+      if constexpr (!early_factor) {
+        if (!ldlt_in_place(f.re, f.rd)) return Status::NotPositiveDefinite;
       }
       // K' = -Ge' Re^-1 by column operations on the nx-long columns of K' (the row
       // operations of K = -Re^-1 Ge would run along its short columns).
