@@ -189,7 +189,6 @@ struct OcpQp {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
  private:
-  // Counts of passing entries (reductions without a branch per entry, see all_finite).
   // lb <= ub, lb != +inf, ub != -inf and no NaN hold exactly when d = ub - lb has no NaN
   // and no entry below zero: +inf - +inf and -inf - -inf are NaN, a finite ub against
   // lb = +inf or a finite lb against ub = -inf gives -inf, and the difference of two

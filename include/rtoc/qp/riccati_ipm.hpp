@@ -65,10 +65,10 @@ class RiccatiBackend {
   using StateMat = SqMat<Scalar, NX>;                      ///< nx x nx
 
   /// Per-stage factor data (names of the file comment's math-to-code map).
-  /// `kt` is K' stored column-major, like A' and B' (`detail::transposed_a`, `transposed_b`, set once per solve by
-  /// the IPM): the recursion multiplies by them from the left, and a transposed view there
-  /// makes a small fixed-size product a dot product per coefficient (4 x 4: 2.5x slower
-  /// than with the explicit transpose).
+  /// `kt` is K' stored column-major, like A' and B' (`detail::transposed_a`, `transposed_b`,
+  /// set once per solve by the IPM): the recursion multiplies by them from the left, and a
+  /// transposed view there makes a small fixed-size product a dot product per coefficient
+  /// (4 x 4: 2.5x slower than with the explicit transpose).
   struct StageFactor {
     StateMat P, pa;
     Mat<Scalar, NX, NU> pb, kt;
