@@ -303,21 +303,14 @@ class RiccatiBackend {
   // columns: v_ij = A_ij - sum_{p<j} L_ip v_jp, d_j = A_jj - sum_{p<j} L_jp v_jp). Plain
   // loops that the compiler unrolls at fixed sizes (Eigen's LDLT pivots and runs generic
   // blocked code even for a 1 x 1 or 4 x 4 matrix).
-  // At fixed sizes up to 8 the outer loops are expanded at compile time (unroll_and,
-  // unroll): the compiler then unrolls the inner loops, whose bounds become constants, and
+  // At fixed sizes up to 8 the outer loops are expanded at compile time (all_indices,
+  // each_index): the compiler then unrolls the inner loops, whose bounds become constants, and
   // the 4 x 4 factorisation of the quadrotor runs without a loop branch or index
   // arithmetic (the plain loops left the outer loop rolled and its inner loops behind
   // run-time exits). The factorisation stops at the first rejected pivot either way.
   template <typename M, typename V>
   static bool ldlt_in_place(M& a, V& rd) {
-    constexpr int nf = M::RowsAtCompileTime;
-    if constexpr (nf != Dynamic && nf <= 8) {
-      return unroll_and<nf>([&](Index j) { return ldlt_column(a, rd, j); });
-    } else {
-      for (Index j = 0; j < a.rows(); ++j)
-        if (!ldlt_column(a, rd, j)) return false;
-      return true;
-    }
+    return all_indices<M::RowsAtCompileTime>(a.rows(), [&](Index j) { return ldlt_column(a, rd, j); });
   }
   template <typename M, typename V>
   static bool ldlt_column(M& a, V& rd, Index j) {
@@ -350,15 +343,9 @@ class RiccatiBackend {
       for (Index j = i + 1; j < n; ++j) b(i) -= l(j, i) * b(j);
     };
     constexpr int nf = LM::RowsAtCompileTime;
-    if constexpr (nf != Dynamic && nf <= 8) {
-      unroll<nf>(forward);
-      for (Index i = 0; i < n; ++i) b(i) *= rd(i);
-      unroll<nf>(backward);
-    } else {
-      for (Index i = 0; i < n; ++i) forward(i);
-      for (Index i = 0; i < n; ++i) b(i) *= rd(i);
-      for (Index t = 0; t < n; ++t) backward(t);
-    }
+    each_index<nf>(n, forward);
+    for (Index i = 0; i < n; ++i) b(i) *= rd(i);
+    each_index<nf>(n, backward);
   }
   // X <- X (L D L')^-1: Y L' = X forward over the columns (column j of Y L' is
   // Y_j + sum_{i < j} L_ji Y_i), Z = Y D^-1, then X L = Z backward (column j of X L is
@@ -374,31 +361,37 @@ class RiccatiBackend {
       for (Index i = j + 1; i < n; ++i) x.col(j) -= l(i, j) * x.col(i);
     };
     constexpr int nf = LM::RowsAtCompileTime;
-    if constexpr (nf != Dynamic && nf <= 8) {
-      unroll<nf>(forward);
-      for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
-      unroll<nf>(backward);
+    each_index<nf>(n, forward);
+    for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
+    each_index<nf>(n, backward);
+  }
+  // f(0), f(1), ..., f(n - 1): expanded at compile time when the fixed size nf is at most
+  // 8, a loop otherwise (nf Dynamic or larger). all_indices stops at the first false.
+  static constexpr bool expand(int nf) { return nf != Dynamic && nf <= 8; }
+  template <int nf, class F>
+  static void each_index(Index n, const F& f) {
+    if constexpr (expand(nf)) {
+      each_seq(f, std::make_integer_sequence<int, nf>{});
     } else {
-      for (Index j = 0; j < n; ++j) forward(j);
-      for (Index j = 0; j < n; ++j) x.col(j) *= rd(j);
-      for (Index t = 0; t < n; ++t) backward(t);
+      for (Index i = 0; i < n; ++i) f(i);
     }
   }
-  // f(0), f(1), ..., f(n - 1) expanded at compile time; unroll_and stops at the first false.
-  template <int n, class F>
-  static void unroll(const F& f) {
-    unroll_seq(f, std::make_integer_sequence<int, n>{});
+  template <int nf, class F>
+  static bool all_indices(Index n, const F& f) {
+    if constexpr (expand(nf)) {
+      return all_seq(f, std::make_integer_sequence<int, nf>{});
+    } else {
+      for (Index i = 0; i < n; ++i)
+        if (!f(i)) return false;
+      return true;
+    }
   }
   template <class F, int... I>
-  static void unroll_seq(const F& f, std::integer_sequence<int, I...>) {
+  static void each_seq(const F& f, std::integer_sequence<int, I...>) {
     (f(Index(I)), ...);
   }
-  template <int n, class F>
-  static bool unroll_and(const F& f) {
-    return unroll_and_seq(f, std::make_integer_sequence<int, n>{});
-  }
   template <class F, int... I>
-  static bool unroll_and_seq(const F& f, std::integer_sequence<int, I...>) {
+  static bool all_seq(const F& f, std::integer_sequence<int, I...>) {
     return (true && ... && f(Index(I)));
   }
   static StageArray<StageFactor, N> make(Index horizon, const StageFactor& proto) {
