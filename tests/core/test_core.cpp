@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 #include "rtoc/core/allocation_counter.hpp"
 #include "rtoc/core/checks.hpp"
@@ -143,11 +144,16 @@ TEST(Symmetrize, AveragesOffDiagonalInPlace) {
 
 // Register-blocked kernels against the product evaluated in long double, for every shape
 // class they handle: multiples of the panel width and not, one row or column, the
-// 16 x 16 limit, and shapes that fall back to Eigen's product (Dynamic, 17 rows).
+// 16 x 16 limit, and shapes that fall back to Eigen's product (Dynamic, 17 rows); for
+// each tuning target, whatever this build's vector unit: the column split into head and
+// tail rows and the panel widths are plain index arithmetic, run by any compiler.
 // Tolerance: K multiply-adds in double differ from the long-double sum by at most
 // ~K eps sum_p |L_ip R_pj| (standard dot-product bound); 2 K eps of that bound is used.
-template <int M, int K, int C>
-void check_product_kernels() {
+using Avx512Target = rtoc::kernels::Target<8, true>;  // 12 rows: 8 + 4, wide panels
+using Avx2Target = rtoc::kernels::Target<4, false>;   // 12 rows: one 12-row vector
+using WideOdd = rtoc::kernels::Target<16, true>;      // 12 rows: 8 + 4, 13: 8 + 5
+template <int M, int K, int C, class T>
+void check_product_kernels_on() {
   using LM = Eigen::Matrix<double, M, K>;
   using RM = Eigen::Matrix<double, K, C>;
   using DM = Eigen::Matrix<double, M, C>;
@@ -159,9 +165,9 @@ void check_product_kernels() {
   const DM bound = l.cwiseAbs() * r.cwiseAbs();
   const double tol_scale = 2.0 * K * std::numeric_limits<double>::epsilon();
   DM d = d0;
-  rtoc::kernels::product<false>(d, l, r);
+  rtoc::kernels::product<false, T>(d, l, r);
   DM d_add = d0;
-  rtoc::kernels::product<true>(d_add, l, r);
+  rtoc::kernels::product<true, T>(d_add, l, r);
   for (int j = 0; j < C; ++j)
     for (int i = 0; i < M; ++i) {
       const double tol = tol_scale * (bound(i, j) + 1e-300);
@@ -170,7 +176,7 @@ void check_product_kernels() {
                                                                                std::abs(d0(i, j)))
           << "add " << M << "x" << K << "x" << C;
     }
-  if constexpr (C == 1) {
+  if constexpr (C == 1 && std::is_void<T>::value) {
     DM y = d0, y_add = d0;
     rtoc::kernels::matvec<false>(y, l, r);
     rtoc::kernels::matvec<true>(y_add, l, r);
@@ -183,6 +189,26 @@ void check_product_kernels() {
   }
 }
 
+template <int M, int K, int C>
+void check_product_kernels() {
+  check_product_kernels_on<M, K, C, void>();
+  check_product_kernels_on<M, K, C, Avx512Target>();
+  check_product_kernels_on<M, K, C, Avx2Target>();
+  check_product_kernels_on<M, K, C, WideOdd>();
+}
+
+TEST(SmallKernels, HeadRowsSplitAColumnIntoWholePackets) {
+  using rtoc::kernels::detail::head_rows;
+  EXPECT_EQ(head_rows(12, 8), 8);   // 8 + 4
+  EXPECT_EQ(head_rows(12, 4), 12);  // three 4-packets, no tail
+  EXPECT_EQ(head_rows(16, 8), 16);
+  EXPECT_EQ(head_rows(13, 8), 8);   // 8 + 5
+  EXPECT_EQ(head_rows(4, 8), 4);    // a half packet, no tail
+  EXPECT_EQ(head_rows(6, 8), 4);    // 4 + 2
+  EXPECT_EQ(head_rows(1, 8), 1);
+  EXPECT_EQ(head_rows(5, 1), 5);    // no vector unit: one scalar column
+}
+
 TEST(SmallKernels, ProductsAgreeWithTheLongDoubleProduct) {
   check_product_kernels<12, 12, 12>();
   check_product_kernels<12, 12, 4>();
@@ -192,17 +218,21 @@ TEST(SmallKernels, ProductsAgreeWithTheLongDoubleProduct) {
   check_product_kernels<5, 7, 3>();
   check_product_kernels<13, 9, 11>();
   check_product_kernels<16, 16, 16>();
+  check_product_kernels<12, 12, 16>();  // wide panels: 12 columns, then 4
+  check_product_kernels<6, 5, 7>();     // 4 + 2 rows on 8-packets
+  check_product_kernels<8, 8, 8>();
   check_product_kernels<17, 6, 5>();   // above the kernels' limit: Eigen's product
   check_product_kernels<12, 12, 1>();  // matvec, K a multiple of 4
   check_product_kernels<16, 9, 1>();   // matvec, remainder loop
   check_product_kernels<3, 8, 1>();
 }
 
-// product_lower writes the lower triangle of D + L R (and nothing above the diagonal at
-// fixed sizes); mirror_lower then gives the symmetric matrix. Reference: A'PA for a
-// random symmetric P in long double, same tolerance rule as above.
-template <int NX>
-void check_lower_kernel() {
+// product_lower writes the lower triangle of D + L R (above the diagonal at fixed sizes only
+// inside the panels' diagonal blocks, with the product's values); mirror_lower then gives
+// the symmetric matrix. Reference: A'PA for a random symmetric P in long double, same
+// tolerance rule as above; every tuning target.
+template <int NX, class T>
+void check_lower_kernel_on() {
   using SM = Eigen::Matrix<double, NX, NX>;
   const SM a = SM::Random();
   SM p = SM::Random();
@@ -212,23 +242,32 @@ void check_lower_kernel() {
   SM d = SM::Random();
   d = (d + d.transpose()).eval();
   const SM d0 = d;
-  rtoc::kernels::product_lower(d, at, pa);
+  rtoc::kernels::product_lower<T>(d, at, pa);
   using LD = Eigen::Matrix<long double, NX, NX>;
   const LD exact = d0.template cast<long double>() + at.template cast<long double>() * pa.template cast<long double>();
   const SM bound = at.cwiseAbs() * pa.cwiseAbs() + d0.cwiseAbs();
   const double tol_scale = 2.0 * (NX + 1) * std::numeric_limits<double>::epsilon();
   for (int j = 0; j < NX; ++j)
     for (int i = j; i < NX; ++i) EXPECT_NEAR(d(i, j), double(exact(i, j)), tol_scale * bound(i, j)) << NX;
-  if (NX > 4) {  // the strict upper triangle of a row panel below the first is not written
+  using Tt = std::conditional_t<std::is_void<T>::value, rtoc::kernels::NativeTarget<double>, T>;
+  if (NX > rtoc::kernels::detail::lower_width<Tt>(NX)) {
+    // above the first panel's columns, row 0 is outside every diagonal block: not written
     EXPECT_EQ(d(0, NX - 1), d0(0, NX - 1)) << NX;
   }
   rtoc::kernels::mirror_lower(d);
   EXPECT_EQ(d, d.transpose().eval()) << NX;  // exact copies
 }
+template <int NX>
+void check_lower_kernel() {
+  check_lower_kernel_on<NX, void>();
+  check_lower_kernel_on<NX, Avx512Target>();
+  check_lower_kernel_on<NX, Avx2Target>();
+}
 
 TEST(SmallKernels, LowerTriangleOfASymmetricProduct) {
   check_lower_kernel<4>();
   check_lower_kernel<7>();
+  check_lower_kernel<8>();
   check_lower_kernel<12>();
   check_lower_kernel<16>();
 }

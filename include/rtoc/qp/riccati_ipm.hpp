@@ -33,8 +33,8 @@
 /// `2nx^3 (PA) + 2nx^2 nu (PB) + 2nx nu^2 (B'PB) + 2nx^2 nu (B'PA) + nu^3/3 (L D L') +
 /// 2nx nu^2 (K) + 2nx^3 (A'PA) + 2nx^2 nu (Ge'K)`, of which the two symmetric products
 /// A'PA and K'Ge compute only their lower triangle by panels of four columns (a fraction
-/// `(nx + 4)/(2 nx)` of the entries for nx a multiple of 4: 2/3 at nx = 12; all of them at
-/// nx <= 4, nx > 16 or Dynamic sizes); one
+/// `(nx + 4)/(2 nx)` of the entries for nx a multiple of 4: 2/3 at nx = 12; panels of eight
+/// on AVX-512 when 8 divides nx; all of them at nx <= 4, nx > 16 or Dynamic sizes); one
 /// solve: `~(8nx^2 + 8nx nu + 2nu^2)` per stage. The products run on the register-blocked
 /// kernels of core/small_kernels.hpp at fixed sizes up to 16.
 
