@@ -238,6 +238,79 @@ TEST(RiccatiIpmEquality, ResolveFactorisesWhenTheKeptFactorisationDoesNotApply) 
   EXPECT_EQ(a.info().factorizations, 0);
 }
 
+// Every accessor of a and b bit for bit equal (primal, duals, slacks, margins).
+template <class S1, class S2>
+bool same_solution(const S1& a, const S2& b) {
+  const auto eq = [](const auto& p, const auto& q) { return (VecX(p).array() == VecX(q).array()).all(); };
+  for (Index k = 0; k <= a.horizon(); ++k) {
+    if (!eq(a.x(k), b.x(k)) || !eq(a.lam_lower(k), b.lam_lower(k)) || !eq(a.lam_upper(k), b.lam_upper(k)) ||
+        !eq(a.slack_lower(k), b.slack_lower(k)) || !eq(a.slack_upper(k), b.slack_upper(k)) ||
+        !eq(a.margin_lower(k), b.margin_lower(k)) || !eq(a.margin_upper(k), b.margin_upper(k)))
+      return false;
+    if (k < a.horizon() && (!eq(a.u(k), b.u(k)) || !eq(a.pi(k), b.pi(k)))) return false;
+  }
+  return true;
+}
+
+TEST(RiccatiIpmHistory, ASolverWithAnyHistoryGivesTheFreshSolversSolution) {
+  // A solver keeps per-stage state between solves that depends on the previous problems:
+  // masks and bounds cleared only where a stage had rows, the placeholder multipliers and
+  // slacks of problems without inequalities written once per iterate buffer, work arrays
+  // left part-written by a problem rejected half-way through the validating setup pass.
+  // Reference: a fresh solver per problem, which has none of that state. The same
+  // arithmetic on the same data gives the same bits, so equality is exact (resolve():
+  // the kept factorisation is of the same matrices as the fresh solver's).
+  const Index n = 8, nx = 3, nu = 2, ng = 1;
+  std::mt19937 gen(31);
+  DynQp plain(n, nx, nu, ng);
+  fill_random(plain, gen);
+  DynQp boxed = plain;
+  add_feasible_bounds(boxed, gen, 0.3);  // x, u and general-row bounds, some soft
+  DynQp inputs = plain;                  // input bounds on the odd stages only
+  for (Index k = 1; k < n; k += 2) {
+    inputs[k].lbu.setConstant(-0.2);
+    inputs[k].ubu.setConstant(0.2);
+  }
+  DynQp moved = plain;  // plain with a new x0 and gradients: resolve() keeps the factor
+  moved.x0 *= -0.5;
+  moved[3].q(0) += 1;
+  DynQp bad_late = plain;  // rejected at the last stage, after the others were set up
+  bad_late[n].q(nx - 1) = std::numeric_limits<double>::quiet_NaN();
+  DynQp bad_mid = boxed;
+  bad_mid[n / 2].A(0, 1) = kInf;
+
+  DynIpm solver({}, n, nx, nu, ng);
+  struct Step {
+    const DynQp* qp;
+    bool resolve;
+    Status status;
+    const char* label;
+  };
+  const Step steps[] = {
+      {&plain, false, Status::Success, "plain"},        {&plain, false, Status::Success, "plain again"},
+      {&boxed, false, Status::Success, "boxed"},        {&bad_mid, false, Status::InvalidInput, "bad mid"},
+      {&plain, false, Status::Success, "plain after boxed"}, {&plain, false, Status::Success, "plain twice after boxed"},
+      {&inputs, false, Status::Success, "inputs"},
+      {&plain, false, Status::Success, "plain after inputs"}, {&bad_late, false, Status::InvalidInput, "bad late"},
+      {&moved, true, Status::Success, "resolve moved"}, {&boxed, false, Status::Success, "boxed again"},
+      {&bad_late, true, Status::InvalidInput, "bad late resolve"}, {&inputs, false, Status::Success, "inputs again"},
+      {&moved, false, Status::Success, "moved"},
+  };
+  for (const Step& st : steps) {
+    const auto& info = st.resolve ? solver.resolve(*st.qp) : solver.solve(*st.qp);
+    ASSERT_EQ(info.status, st.status) << st.label;
+    if (st.status != Status::Success) continue;
+    DynIpm fresh({}, n, nx, nu, ng);
+    const auto& ref = fresh.solve(*st.qp);
+    ASSERT_EQ(ref.status, Status::Success) << st.label;
+    EXPECT_EQ(info.iterations, ref.iterations) << st.label;
+    if (st.resolve) {
+      EXPECT_EQ(info.factorizations, 0) << st.label;
+    }
+    EXPECT_TRUE(same_solution(solver, fresh)) << st.label;
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Manufactured KKT points.
 
@@ -766,6 +839,10 @@ void expect_every_non_finite_entry_rejected(const DynQp& good, const char* label
             default: setv(s.b); break;
           }
           ASSERT_NE(bad.validate(), Status::Success);
+          // The per-stage check (the solver's setup pass uses it) flags stage k alone.
+          for (Index j = 0; j <= n; ++j)
+            EXPECT_EQ(bad.validate_stage(j), j == k ? Status::InvalidInput : Status::Success)
+                << label << " field " << field << " stage " << k << " checked " << j;
           const auto& info = solver.solve(bad);
           EXPECT_EQ(info.status, Status::InvalidInput)
               << label << " field " << field << " stage " << k << " last " << last << " value " << v;

@@ -163,27 +163,32 @@ struct OcpQp {
   ///         a lower bound is +inf or an upper bound -inf, a soft penalty is negative or
   ///         not finite, or (x0 fixed) x0 is not finite; Success otherwise.
   ///         Definiteness is not checked here: the solver reports NotPositiveDefinite.
-  RTOC_FLATTEN Status validate() const {
+  Status validate() const {
     if (x0_fixed && !all_finite(x0)) return Status::InvalidInput;
-    for (Index k = 0; k <= n_; ++k) {
-      const Stage& s = stage[size_t(k)];
-      const bool term = (k == n_);
-      // (is_symmetric is also false for a non-finite matrix: Q and R are not tested twice.)
-      // Time-invariant weights, Q_k bit for bit Q_{k-1}, pass the test Q_{k-1} passed: the
-      // byte comparison reads each entry once, the symmetry test reads the matrix and its
-      // transpose through a stack copy (0.7 us of a 11 us unconstrained 12 x 4, N = 20 solve).
-      const Stage* prev = k > 0 ? &stage[size_t(k - 1)] : nullptr;
-      if (!all_finite(s.q) || !((prev && same_bits(s.Q, prev->Q)) || is_symmetric(s.Q))) return Status::InvalidInput;
-      if (!all_finite(s.C) || !bounds_ok(s.lg, s.ug)) return Status::InvalidInput;
-      if (!bounds_ok(s.lbx, s.ubx)) return Status::InvalidInput;
-      if (!penalties_ok(s)) return Status::InvalidInput;
-      if (term) continue;
-      if (!all_finite(s.A) || !all_finite(s.B) || !all_finite(s.b)) return Status::InvalidInput;
-      if (!all_finite(s.S) || !all_finite(s.r) || !((prev && same_bits(s.R, prev->R)) || is_symmetric(s.R)))
-        return Status::InvalidInput;
-      if (!all_finite(s.D) || !bounds_ok(s.lbu, s.ubu)) return Status::InvalidInput;
-    }
+    for (Index k = 0; k <= n_; ++k)
+      if (validate_stage(k) != Status::Success) return Status::InvalidInput;
     return Status::Success;
+  }
+
+  /// \brief The checks of validate() on stage k alone (x0 is validate()'s): validate() is
+  /// `x0` and validate_stage(0..N). A solver's own pass over the stages can check each stage
+  /// just before it reads it (the OCP-QP solvers do; see OcpQpIpm::setup()).
+  /// \param[in] k stage, 0..N
+  RTOC_FLATTEN Status validate_stage(Index k) const {
+    assert(k >= 0 && k <= n_);
+    const Stage& s = stage[size_t(k)];
+    // (is_symmetric is also false for a non-finite matrix: Q and R are not tested twice.)
+    // Time-invariant weights, Q_k bit for bit Q_{k-1}, pass the test Q_{k-1} passed: the
+    // byte comparison reads each entry once, the symmetry test reads the matrix and its
+    // transpose through a stack copy (0.7 us of a 11 us unconstrained 12 x 4, N = 20 solve).
+    const Stage* prev = k > 0 ? &stage[size_t(k - 1)] : nullptr;
+    const bool ok =
+        all_finite(s.q) && ((prev && same_bits(s.Q, prev->Q)) || is_symmetric(s.Q)) && all_finite(s.C) &&
+        bounds_ok(s.lg, s.ug) && bounds_ok(s.lbx, s.ubx) && penalties_ok(s) &&
+        (k == n_ ||  // the terminal stage's A, B, b, S, R, r, D, lbu, ubu are not read
+         (all_finite(s.A) && all_finite(s.B) && all_finite(s.b) && all_finite(s.S) && all_finite(s.r) &&
+          ((prev && same_bits(s.R, prev->R)) || is_symmetric(s.R)) && all_finite(s.D) && bounds_ok(s.lbu, s.ubu)));
+    return ok ? Status::Success : Status::InvalidInput;
   }
 
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW

@@ -381,6 +381,7 @@ class OcpQpIpm {
   /// \brief Shift the stored solution one stage forward (x_k <- x_{k+1}, ..., last stage
   /// repeated), as the warm start of a receding-horizon re-solve.
   void shift() {
+    placeholder_rows_[cur_ ^ 1] = false;
     for (Index k = 0; k < n_; ++k) {
       Iterate& a = solution(k);
       const Iterate& b = solution(k + 1);
@@ -420,11 +421,12 @@ class OcpQpIpm {
     assert(qp.horizon() == n_ && qp.nx() == nx_ && qp.nu() == nu_ && qp.ng() == ng_ &&
            "OcpQpIpm::solve: problem sizes differ from the solver's");
     info_ = Info{};
-    if (settings_.validate() != Status::Success || qp.validate() != Status::Success) {
+    // setup() checks each stage as qp.validate() would, just before it reads it.
+    if (settings_.validate() != Status::Success || (qp.x0_fixed && !all_finite(qp.x0)) ||
+        setup(qp) != Status::Success) {
       info_.status = Status::InvalidInput;
       return info_;
     }
-    setup(qp);
     detail::new_problem(backend_);
     // Without inequalities the Newton matrix is the same at every iterate: factorised at
     // most once per solve, and not at all by resolve() when the kept one matches.
@@ -552,13 +554,20 @@ class OcpQpIpm {
   Iterate& solution(Index k) { return iterates_[cur_ ^ 1][idx(k)]; }
   const Iterate& solution(Index k) const { return iterates_[cur_ ^ 1][idx(k)]; }
 
-  /// Masks, sanitised bounds, problem scales and the inequality count m.
-  RTOC_FLATTEN void setup(const Qp& qp) {
+  /// Masks, sanitised bounds, problem scales and the inequality count m, stage by stage,
+  /// each stage validated (qp.validate_stage) just before: the data is then read from L1
+  /// once more rather than streamed twice from L2 (a 12 x 4, N = 20 problem is 88 kB;
+  /// validate() then setup() took 1.27 us, this pass 1.00 us). InvalidInput stops the pass
+  /// with the work arrays of the stages before it rewritten, which is harmless: every solve
+  /// rewrites them (and m_, the scales) here before anything reads them, and the solution,
+  /// its multipliers and the kept factorisation (resolve()) live elsewhere.
+  RTOC_FLATTEN Status setup(const Qp& qp) {
     const Scalar inf = std::numeric_limits<Scalar>::infinity();
     m_ = 0;
     Scalar stat = 1, eq = 1, ineq = 1;
     if (qp.x0_fixed) eq = std::max(eq, Scalar(qp.x0.template lpNorm<Eigen::Infinity>()));
     for (Index k = 0; k <= n_; ++k) {
+      if (qp.validate_stage(k) != Status::Success) return Status::InvalidInput;
       const auto& s = qp[k];
       Work& w = work_[idx(k)];
       const bool term = (k == n_);
@@ -574,13 +583,18 @@ class OcpQpIpm {
       if (!(k == 0 && qp.x0_fixed)) any_x = finite_side(s.lbx, s.ubx);
       if (!term) any_u = finite_side(s.lbu, s.ubu);
       if constexpr (NG != 0) any_g = finite_side(s.lg, s.ug);
+      // Only a finite side writes a non-zero mask or bound, and each adds a row: a stage
+      // left with nrows = 0 (or never set up) holds zeros already and is not cleared
+      // (12 of the 20 cache lines a 12 x 4 stage's setup writes, unconstrained).
+      if (w.nrows > 0) {
+        w.ml.setZero();
+        w.mu.setZero();
+        w.msl.setZero();
+        w.msu.setZero();
+        w.lb.setZero();
+        w.ub.setZero();
+      }
       w.nrows = 0;
-      w.ml.setZero();
-      w.mu.setZero();
-      w.msl.setZero();
-      w.msu.setZero();
-      w.lb.setZero();
-      w.ub.setZero();
       const auto scan = [&](Index first, Index count, const auto& lo, const auto& hi) {
         for (Index j = 0; j < count; ++j) {
           const Index i = first + j;
@@ -640,9 +654,11 @@ class OcpQpIpm {
     scale_eq_ = eq;
     scale_ineq_ = ineq;
     info_.inequality_count = m_;
+    return Status::Success;
   }
 
   RTOC_FLATTEN void initialise(const Qp& qp) {
+    placeholder_rows_[cur_] = false;
     const OcpQpWarmStart ws = has_solution_ ? settings_.warm_start : OcpQpWarmStart::Cold;
     const Scalar floor = settings_.warm_start_floor;
     for (Index k = 0; k <= n_; ++k) {
@@ -697,14 +713,16 @@ class OcpQpIpm {
       z.x.setZero();
       z.u.setZero();
       z.pi.setZero();
-      z.lam_l.setZero();
-      z.lam_u.setZero();
-      z.s_l.setZero();
-      z.s_u.setZero();
-      z.ls_l.setZero();
-      z.ls_u.setZero();
-      z.t_l.setOnes();
-      z.t_u.setOnes();
+      if (!placeholder_rows_[cur_]) {
+        z.lam_l.setZero();
+        z.lam_u.setZero();
+        z.s_l.setZero();
+        z.s_u.setZero();
+        z.ls_l.setZero();
+        z.ls_u.setZero();
+        z.t_l.setOnes();
+        z.t_u.setOnes();
+      }
       w.wx.setZero();
       w.wu.setZero();
       w.wg.setZero();
@@ -716,6 +734,7 @@ class OcpQpIpm {
         w.ru.setZero();
       }
     }
+    placeholder_rows_[cur_] = true;  // (the plain iteration writes no row entry)
     if (qp.x0_fixed) {
       const auto& s = qp[0];
       Work& w = work_[0];
@@ -1374,6 +1393,10 @@ class OcpQpIpm {
   bool plain_x0_fixed_ = true;      // ... made with this x0 mode
   Scalar plain_reg_ = 0;            // ... and this reg_primal
   bool has_solution_ = false;
+  // iterates_[b] holds the placeholder rows of a problem without inequalities (lam, s,
+  // ls = 0, t = 1) at every stage: start_plain() need not write them again. Cleared by the
+  // writers of rows, initialise() and shift().
+  bool placeholder_rows_[2] = {false, false};
   /// \endcond
 };
 
