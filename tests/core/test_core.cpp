@@ -249,7 +249,7 @@ void check_lower_kernel_on() {
   const double tol_scale = 2.0 * (NX + 1) * std::numeric_limits<double>::epsilon();
   for (int j = 0; j < NX; ++j)
     for (int i = j; i < NX; ++i) EXPECT_NEAR(d(i, j), double(exact(i, j)), tol_scale * bound(i, j)) << NX;
-  using Tt = std::conditional_t<std::is_void<T>::value, rtoc::kernels::NativeTarget<double>, T>;
+  using Tt = rtoc::kernels::ResolvedTarget<T, double>;
   if (NX > rtoc::kernels::detail::lower_width<Tt>(NX)) {
     // above the first panel's columns, row 0 is outside every diagonal block: not written
     EXPECT_EQ(d(0, NX - 1), d0(0, NX - 1)) << NX;

@@ -1042,6 +1042,8 @@ TEST(OcpQpValidate, BoundsAndPenaltiesMatchTheEntrywiseDefinition) {
 TEST_F(RiccatiIpmRejects, NonFiniteFixedInitialState) {
   DynQp bad = qp;
   bad.x0(1) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(bad.validate_x0(), Status::InvalidInput);
+  for (Index k = 0; k <= bad.horizon(); ++k) EXPECT_EQ(bad.validate_stage(k), Status::Success);
   expect_status(bad, Status::InvalidInput);
 }
 TEST_F(RiccatiIpmRejects, BadSettings) {

@@ -121,7 +121,7 @@ RTOC_FLATTEN void block_product(DM& d, Index r0, Index c0, const LM& l, const RM
 template <class T>
 constexpr int panel_width(int m) noexcept {
   if constexpr (T::wide) {
-    return m <= 8 ? 4 : m == 12 ? 12 : m < 12 ? 4 : 2;
+    return m == 12 ? 12 : m < 12 ? 4 : 2;
   } else {
     return m <= 4 ? 8 : m <= 12 ? 4 : 2;
   }
@@ -174,12 +174,15 @@ using NativeTarget = Target<Eigen::internal::packet_traits<Scalar>::Vectorizable
                             false
 #endif
                             >;
+/// \brief `T`, or `NativeTarget<Scalar>` for `T = void` (the kernels' default).
+template <class T, typename Scalar>
+using ResolvedTarget = std::conditional_t<std::is_void<T>::value, NativeTarget<Scalar>, T>;
 
 /// \brief `d = l r` (Add = false) or `d += l r` (Add = true); d must not alias l or r.
 /// `T`: the tuning target (tests instantiate the AVX-512 one on any machine).
 template <bool Add, class T = void, typename DM, typename LM, typename RM>
 void product(DM& d, const LM& l, const RM& r) {
-  using Tt = std::conditional_t<std::is_void<T>::value, NativeTarget<typename DM::Scalar>, T>;
+  using Tt = ResolvedTarget<T, typename DM::Scalar>;
   if constexpr (detail::fixed_shapes<DM, LM, RM>()) {
     detail::product_panels<Add, 0, Tt>(d, l, r);
   } else if constexpr (Add) {
@@ -195,7 +198,7 @@ void product(DM& d, const LM& l, const RM& r) {
 /// Follow with `mirror_lower(d)`.
 template <class T = void, typename DM, typename LM, typename RM>
 void product_lower(DM& d, const LM& l, const RM& r) {
-  using Tt = std::conditional_t<std::is_void<T>::value, NativeTarget<typename DM::Scalar>, T>;
+  using Tt = ResolvedTarget<T, typename DM::Scalar>;
   if constexpr (detail::fixed_shapes<DM, LM, RM>()) {
     detail::lower_panels<0, Tt>(d, l, r);
   } else {

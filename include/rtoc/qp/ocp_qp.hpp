@@ -164,15 +164,18 @@ struct OcpQp {
   ///         not finite, or (x0 fixed) x0 is not finite; Success otherwise.
   ///         Definiteness is not checked here: the solver reports NotPositiveDefinite.
   Status validate() const {
-    if (x0_fixed && !all_finite(x0)) return Status::InvalidInput;
+    if (validate_x0() != Status::Success) return Status::InvalidInput;
     for (Index k = 0; k <= n_; ++k)
       if (validate_stage(k) != Status::Success) return Status::InvalidInput;
     return Status::Success;
   }
 
-  /// \brief The checks of validate() on stage k alone (x0 is validate()'s): validate() is
-  /// `x0` and validate_stage(0..N). A solver's own pass over the stages can check each stage
-  /// just before it reads it (the OCP-QP solvers do; see OcpQpIpm::setup()).
+  /// \brief The x0 part of validate(): x0 finite when `x0_fixed` (a free x0 is not read).
+  Status validate_x0() const { return (x0_fixed && !all_finite(x0)) ? Status::InvalidInput : Status::Success; }
+
+  /// \brief The checks of validate() on stage k alone: validate() is validate_x0() and
+  /// validate_stage(0..N). A solver's own pass over the stages can check each stage just
+  /// before it reads it (the OCP-QP solvers do; see OcpQpIpm::setup()).
   /// \param[in] k stage, 0..N
   RTOC_FLATTEN Status validate_stage(Index k) const {
     assert(k >= 0 && k <= n_);

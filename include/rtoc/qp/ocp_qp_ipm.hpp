@@ -422,7 +422,7 @@ class OcpQpIpm {
            "OcpQpIpm::solve: problem sizes differ from the solver's");
     info_ = Info{};
     // setup() checks each stage as qp.validate() would, just before it reads it.
-    if (settings_.validate() != Status::Success || (qp.x0_fixed && !all_finite(qp.x0)) ||
+    if (settings_.validate() != Status::Success || qp.validate_x0() != Status::Success ||
         setup(qp) != Status::Success) {
       info_.status = Status::InvalidInput;
       return info_;
